@@ -236,7 +236,11 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
 fn sweep_local(args: &SweepArgs, manifest: &Manifest, out: &Path) -> ExitCode {
     let entries = &manifest.entries;
     let started = Instant::now();
-    let queue = Mutex::new(entries.iter().cloned().collect::<VecDeque<_>>());
+    // Run-major order (run 0 of every agent, then run 1, ...): a sweep stopped part-way
+    // leaves every agent with about the same number of finished runs.
+    let mut order: Vec<Entry> = entries.to_vec();
+    order.sort_by_key(|e| (e.run, e.index));
+    let queue = Mutex::new(order.into_iter().collect::<VecDeque<_>>());
     let failures = Mutex::new(Vec::new());
     let finished = Mutex::new(0usize);
     let jobs = args.jobs.max(1);
