@@ -53,6 +53,16 @@ pub enum Value {
 }
 
 impl Value {
+    /// Whether the value owns nothing to free (unit, bool, int, real). The runtime skips the
+    /// out-of-line drop for these on its per-event path.
+    #[inline]
+    pub fn is_scalar(&self) -> bool {
+        matches!(
+            self,
+            Value::Unit | Value::Bool(_) | Value::Int(_) | Value::Real(_)
+        )
+    }
+
     /// The port type this value belongs to.
     pub fn port_type(&self) -> PortType {
         match self {

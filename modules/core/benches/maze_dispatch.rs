@@ -40,12 +40,14 @@ fn load_graph() -> skyrs_framework::Runtime {
 }
 
 /// Runs the loaded graph; returns the number of slot deliveries.
+#[inline(never)]
 fn run_graph(mut runtime: skyrs_framework::Runtime) -> u64 {
     runtime.run().expect("maze runs");
     runtime.delivered()
 }
 
 /// The same algorithm written by hand: returns the total number of steps.
+#[inline(never)]
 fn run_by_hand(rows: &[String]) -> (u64, Vec<u64>) {
     let mut world = MazeWorld::from_rows(rows, (1, 3)).unwrap();
     let mut table = TabularQLambda::new(80, 4, 0.9, 0.9, 0.0);
@@ -59,12 +61,13 @@ fn run_by_hand(rows: &[String]) -> (u64, Vec<u64>) {
         let mut x = world.reset();
         let mut ret = 0.0;
         let mut steps = 0u64;
+        // The schedules change per episode (TabularQ also evaluates them once per episode).
+        let (a, t) = (alpha.at(episode), tau.at(episode));
         loop {
-            let u = table.select(&mut rng, x, tau.at(episode));
+            let u = table.select(&mut rng, x, t);
             let step = world.step(u);
             steps += 1;
             ret += step.reward;
-            let a = alpha.at(episode);
             if step.goal {
                 table.update(x, u, step.reward, None, a);
                 break;
@@ -72,7 +75,7 @@ fn run_by_hand(rows: &[String]) -> (u64, Vec<u64>) {
             table.update(x, u, step.reward, Some(step.state), a);
             if steps >= 1000 {
                 // The graph's learner answers the cut-off state with an action (ignored).
-                let _ = table.select(&mut rng, step.state, tau.at(episode));
+                let _ = table.select(&mut rng, step.state, t);
                 break;
             }
             x = step.state;

@@ -202,6 +202,8 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         pending: None,
         reward: 0.0,
         episode: 0,
+        rates: (0.0, 0.0),
+        rates_episode: None,
         inject_nan_at: u64::try_from(cfg.inject_nan_at_episode).ok(),
         greedy: false,
         publish_action: false,
@@ -219,6 +221,10 @@ pub struct TabularQ {
     reward: f64,
     /// The current episode number (from `episode_start`), for the schedules.
     episode: u64,
+    /// α and τ of `rates_episode`: the schedules change per episode, so their `exp` is paid
+    /// once per episode instead of once per step.
+    rates: (f64, f64),
+    rates_episode: Option<u64>,
     /// Test-only (`inject_nan_at_episode`): the episode whose first update is poisoned.
     inject_nan_at: Option<u64>,
     /// Fixed for the run, read once in `start` to keep the per-step path short.
@@ -228,6 +234,15 @@ pub struct TabularQ {
 }
 
 impl TabularQ {
+    /// (α, τ) of the current episode.
+    fn rates(&mut self) -> (f64, f64) {
+        if self.rates_episode != Some(self.episode) {
+            self.rates = (self.alpha.at(self.episode), self.tau.at(self.episode));
+            self.rates_episode = Some(self.episode);
+        }
+        self.rates
+    }
+
     fn learn(&mut self, next: Option<usize>, ctx: &mut dyn Context) -> Result<(), ModuleError> {
         if let Some((x, u)) = self.pending.take() {
             if self.greedy {
@@ -237,7 +252,7 @@ impl TabularQ {
                 self.reward = f64::NAN;
             }
             let before = self.table.q[x * self.table.actions + u];
-            let alpha = self.alpha.at(self.episode);
+            let (alpha, _) = self.rates();
             self.table.update(x, u, self.reward, next, alpha);
             let td = self.table.q[x * self.table.actions + u] - before;
             if !td.is_finite() {
@@ -291,7 +306,7 @@ impl Module for TabularQ {
                 let u = if self.greedy {
                     self.table.greedy(x)
                 } else {
-                    let tau = self.tau.at(self.episode);
+                    let (_, tau) = self.rates();
                     self.table.select(&mut self.rng, x, tau)
                 };
                 self.pending = Some((x, u));

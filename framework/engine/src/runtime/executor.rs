@@ -212,36 +212,38 @@ impl Runtime {
             interrupt,
             boundary,
         } = self;
-        while let Some((signal, value)) = state.queue.pop_front() {
+        // One context for the whole loop, pointed at each receiving module in turn.
+        let mut ctx = Ctx {
+            me: 0,
+            base: 0,
+            plan,
+            state,
+            modules,
+        };
+        while let Some((signal, value)) = ctx.state.queue.pop_front() {
             if let Some((id, hook)) = boundary
                 && *id == signal
             {
                 hook(&Boundary {
                     value: &value,
-                    clean: state.queue.is_empty(),
+                    clean: ctx.state.queue.is_empty(),
                     names: &plan.names,
-                    modules,
+                    modules: ctx.modules,
                 })?;
             }
             if interrupt.load(Ordering::Relaxed) {
                 return Ok(Outcome::Interrupted);
             }
-            for &slot in &plan.links[signal as usize] {
-                let (m, p) = plan.owner[slot as usize];
+            for &(m, p, base) in plan.slots_of(signal as usize) {
                 let (m, p) = (m as usize, p as usize);
-                let mut module = modules[m].take().expect("a delivered-to module is idle");
-                state.delivered += 1;
-                let result = module.on_signal(
-                    p,
-                    &value,
-                    &mut Ctx {
-                        me: m,
-                        plan,
-                        state,
-                        modules,
-                    },
-                );
-                modules[m] = Some(module);
+                let mut module = ctx.modules[m]
+                    .take()
+                    .expect("a delivered-to module is idle");
+                ctx.state.delivered += 1;
+                ctx.me = m;
+                ctx.base = base as usize;
+                let result = module.on_signal(p, &value, &mut ctx);
+                ctx.modules[m] = Some(module);
                 if let Err(error) = result {
                     return Err(RuntimeError {
                         module: plan.names[m].clone(),
@@ -249,11 +251,12 @@ impl Runtime {
                         error,
                     });
                 }
-                if state.stop {
-                    state.queue.clear();
+                if ctx.state.stop {
+                    ctx.state.queue.clear();
                     return Ok(Outcome::Stopped);
                 }
             }
+            forget_if_scalar(value);
         }
         Ok(Outcome::Completed)
     }
@@ -279,6 +282,7 @@ impl Runtime {
             module.as_mut(),
             &mut Ctx {
                 me: m,
+                base: self.plan.base[m] as usize,
                 plan: &self.plan,
                 state: &mut self.state,
                 modules: &mut self.modules,
@@ -293,9 +297,20 @@ impl Runtime {
     }
 }
 
+/// Drops `value` without the out-of-line drop glue when it owns nothing (most events carry
+/// a number; the glue call is a measurable part of a cheap step).
+#[inline]
+fn forget_if_scalar(value: Value) {
+    if value.is_scalar() {
+        std::mem::forget(value);
+    }
+}
+
 /// The `Context` of the module currently running.
 struct Ctx<'a> {
     me: usize,
+    /// `plan.base[me]`: local port p is global port `base + p`.
+    base: usize,
     plan: &'a Plan,
     state: &'a mut State,
     modules: &'a mut [Option<Box<dyn Module>>],
@@ -303,7 +318,7 @@ struct Ctx<'a> {
 
 impl Context for Ctx<'_> {
     fn emit(&mut self, signal: usize, value: Value) {
-        let id = self.plan.global(self.me, signal);
+        let id = self.base + signal;
         debug_assert_eq!(
             self.plan.kinds[id],
             PortKind::Signal,
@@ -311,24 +326,27 @@ impl Context for Ctx<'_> {
             self.plan.port_label(id)
         );
         // An unconnected signal costs nothing.
-        if !self.plan.links[id].is_empty() {
+        if self.plan.is_linked(id) {
             self.state.queue.push_back((id as u32, value));
+        } else {
+            forget_if_scalar(value);
         }
     }
 
     fn publish(&mut self, out: usize, value: Value) {
-        let id = self.plan.global(self.me, out);
+        let id = self.base + out;
         debug_assert_eq!(
             self.plan.kinds[id],
             PortKind::Out,
             "publish on {}",
             self.plan.port_label(id)
         );
-        self.state.values[id] = value;
+        let old = std::mem::replace(&mut self.state.values[id], value);
+        forget_if_scalar(old);
     }
 
     fn published_mut(&mut self, out: usize) -> &mut Value {
-        let id = self.plan.global(self.me, out);
+        let id = self.base + out;
         debug_assert_eq!(
             self.plan.kinds[id],
             PortKind::Out,
@@ -339,19 +357,20 @@ impl Context for Ctx<'_> {
     }
 
     fn input_at(&self, input: usize, connection: usize) -> Option<&Value> {
-        let id = self.plan.global(self.me, input);
-        self.plan.links[id]
+        let id = self.base + input;
+        self.plan
+            .links(id)
             .get(connection)
             .map(|&out| &self.state.values[out as usize])
     }
 
     fn connections(&self, port: usize) -> usize {
-        self.plan.links[self.plan.global(self.me, port)].len()
+        self.plan.links(self.base + port).len()
     }
 
     fn call(&mut self, input: usize, arg: &Value) -> Result<Value, ModuleError> {
-        let id = self.plan.global(self.me, input);
-        let Some(&callee) = self.plan.links[id].first() else {
+        let id = self.base + input;
+        let Some(&callee) = self.plan.links(id).first() else {
             return Err(ModuleError::new(format!(
                 "function input `{}` is not connected",
                 self.plan.port_label(id)
@@ -370,6 +389,7 @@ impl Context for Ctx<'_> {
             arg,
             &mut Ctx {
                 me: m,
+                base: self.plan.base[m] as usize,
                 plan: self.plan,
                 state: self.state,
                 modules: self.modules,
