@@ -233,6 +233,28 @@ impl ConfigError {
     }
 }
 
+/// The most elements one config-sized buffer may have (2^26 f64 = 512 MiB). Modules size
+/// tables, grids and parameter vectors from their config; a request beyond what the machine
+/// can give would abort the process (allocation failure is not a panic that can be reported),
+/// so such configs are refused up front, naming the key.
+pub const MAX_CONFIG_ELEMENTS: u64 = 1 << 26;
+
+/// The product of config-given sizes (`what` names it in the message, e.g. "levels product"),
+/// refused as a config error at `key` when it exceeds [`MAX_CONFIG_ELEMENTS`].
+pub fn checked_size(key: &str, what: &str, factors: &[u64]) -> Result<usize, ConfigError> {
+    let mut n: u64 = 1;
+    for &f in factors {
+        n = n.saturating_mul(f);
+    }
+    if n > MAX_CONFIG_ELEMENTS {
+        return Err(ConfigError::at(
+            key,
+            format!("{what} is {n} elements; at most {MAX_CONFIG_ELEMENTS} are supported"),
+        ));
+    }
+    Ok(n as usize)
+}
+
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match &self.key {
@@ -286,6 +308,21 @@ impl Config {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn checked_size_multiplies_and_refuses_what_cannot_be_allocated() {
+        assert_eq!(checked_size("levels", "grid", &[3, 9, 5, 3]).unwrap(), 405);
+        assert_eq!(checked_size("levels", "grid", &[]).unwrap(), 1);
+        assert_eq!(
+            checked_size("k", "x", &[MAX_CONFIG_ELEMENTS]).unwrap() as u64,
+            MAX_CONFIG_ELEMENTS
+        );
+        let e = checked_size("levels", "levels product", &[1 << 20, 1 << 20, 1 << 30]).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("levels"));
+        assert!(e.message.contains("at most 67108864"), "{}", e.message);
+        // Overflowing products saturate instead of wrapping to something small.
+        assert!(checked_size("k", "x", &[u64::MAX, 2]).is_err());
+    }
 
     #[test]
     fn reals_accept_integers_but_ints_do_not_accept_reals() {

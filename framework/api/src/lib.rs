@@ -10,7 +10,9 @@ pub mod schedule;
 pub mod testing;
 pub mod value;
 
-pub use config::{Config, ConfigError, ConfigKey, ConfigType, ConfigValue};
+pub use config::{
+    Config, ConfigError, ConfigKey, ConfigType, ConfigValue, MAX_CONFIG_ELEMENTS, checked_size,
+};
 pub use module::{
     BuildArgs, Context, ErrorKind, Factory, Module, ModuleError, ModuleSpec, ModuleType, Progress,
     RunInfo, SharedFactory,

@@ -148,9 +148,6 @@ pub fn spec() -> ModuleSpec {
     }
 }
 
-/// The largest table (states × actions): two tables of 2^26 f64 take 1 GiB.
-const MAX_ENTRIES: u64 = 1 << 26;
-
 #[derive(serde::Deserialize)]
 struct Cfg {
     states: i64,
@@ -173,15 +170,11 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
     }
     // Both tables (values and traces) are allocated up front: refuse sizes that cannot be, as
     // an allocation failure would abort the process instead of reporting the config.
-    let entries = (cfg.states as u64).saturating_mul(cfg.actions as u64);
-    if entries > MAX_ENTRIES {
-        return Err(ConfigError::at(
-            "states",
-            format!(
-                "states × actions = {entries} table entries; at most {MAX_ENTRIES} are supported"
-            ),
-        ));
-    }
+    skyrs_api::checked_size(
+        "states",
+        "the table (states × actions)",
+        &[cfg.states as u64, cfg.actions as u64],
+    )?;
     if !(0.0..=1.0).contains(&cfg.gamma) {
         return Err(ConfigError::at("gamma", "must be in [0, 1]"));
     }

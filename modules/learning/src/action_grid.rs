@@ -90,6 +90,9 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
             "levels, min and max need one entry per dimension, levels at least 1",
         ));
     }
+    let mut factors: Vec<u64> = c.levels.iter().map(|&l| l as u64).collect();
+    factors.push(c.levels.len() as u64);
+    skyrs_api::checked_size("levels", "the grid (levels product × dimensions)", &factors)?;
     let levels: Vec<usize> = c.levels.iter().map(|&l| l as usize).collect();
     Ok(Box::new(ActionGrid {
         space: c.space as usize,

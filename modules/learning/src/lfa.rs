@@ -179,6 +179,11 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
     if cfg.actions < 1 {
         return Err(ConfigError::at("actions", "must be at least 1"));
     }
+    skyrs_api::checked_size(
+        "features",
+        "the parameters (features × actions)",
+        &[cfg.features as u64, cfg.actions as u64],
+    )?;
     let fa = LinearFa::new(cfg.features as usize, cfg.actions as usize, cfg.init);
     Ok(Box::new(FaModule::new(FaRef::new(fa))))
 }

@@ -435,6 +435,9 @@ fn grid_from(cfg: &Cfg) -> Result<Grid, ConfigError> {
             "every dimension needs at least 1 level",
         ));
     }
+    let mut factors: Vec<u64> = cfg.levels.iter().map(|&l| l as u64).collect();
+    factors.push(cfg.levels.len() as u64);
+    skyrs_api::checked_size("levels", "the grid (levels product × dimensions)", &factors)?;
     let levels: Vec<usize> = cfg.levels.iter().map(|&l| l as usize).collect();
     let mut grid =
         Grid::with_auto_widths(levels, cfg.min.clone(), cfg.max.clone(), cfg.width_scale);

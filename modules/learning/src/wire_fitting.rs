@@ -292,6 +292,14 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
     } else {
         cfg.levels.iter().map(|&l| l as usize).collect()
     };
+    let wires: Vec<u64> = levels.iter().map(|&l| l as u64).collect();
+    let mut params = wires.clone();
+    params.push(cfg.features as u64 + levels.len() as u64);
+    skyrs_api::checked_size(
+        "levels",
+        "the parameters (wires × (features + dimensions))",
+        &params,
+    )?;
     if cfg.c < 0.0 || cfg.c.is_nan() {
         return Err(ConfigError::at("c", "must be 0 or more"));
     }

@@ -184,6 +184,9 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         .collect::<Result<Vec<_>, _>>()?;
     let tilings =
         usize::try_from(cfg.tilings).map_err(|_| ConfigError::at("tilings", "must be positive"))?;
+    let mut factors: Vec<u64> = tiles.iter().map(|&t| t as u64 + 1).collect();
+    factors.push(tilings as u64);
+    skyrs_api::checked_size("tiles", "φ (tilings × Π(tiles + 1))", &factors)?;
     let value = if cfg.value == 0.0 {
         1.0 / tilings.max(1) as f64
     } else {
