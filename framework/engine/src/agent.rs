@@ -118,6 +118,22 @@ fn load(
         for decl in &program.loads {
             plugins.load(decl, &options.search, registry)?;
         }
+        // Inside its scope a composite wins over a module type of the same name, so such a
+        // name would silently replace the type for every `module NAME ...` there.
+        if let Some(c) = program
+            .composites
+            .iter()
+            .find(|c| registry.get(&c.text).is_some())
+        {
+            return Err(Diagnostic::at(
+                c.span,
+                format!("composite `{}` has the name of a module type", c.text),
+            )
+            .hint(format!(
+                "rename the composite; `skyrs modules {}` shows the module type it would hide",
+                c.text
+            )));
+        }
         let (graph, instances) = build_graph(&program, &sources, registry, options.seed)?;
         Ok((program, graph, instances))
     })();

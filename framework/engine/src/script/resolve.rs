@@ -75,6 +75,9 @@ pub struct Program {
     pub loads: Vec<LoadDecl>,
     /// Exports of leaf modules by every composite instance, in script order.
     pub exports: Vec<ExportRef>,
+    /// Every composite definition met (each once, also those never instantiated), so the
+    /// loader can refuse one named like a registered module type.
+    pub composites: Vec<Ident>,
 }
 
 impl Program {
@@ -152,6 +155,21 @@ pub fn resolve_text(
         composite_stack: Vec::new(),
     };
     let scope = elab.scope(&stmts, "", &HashMap::new(), false)?;
+    if program.modules.is_empty() {
+        // Most likely a wrong file or an include that was meant to be an agent; running
+        // nothing and exiting 0 would hide that.
+        return Err(Diagnostic::at(
+            Span {
+                file,
+                start: 0,
+                end: 0,
+            },
+            "the agent declares no modules",
+        )
+        .hint(
+            "an agent needs at least one `module TYPE NAME` (its own or from an included file)",
+        ));
+    }
     for text in overrides {
         let id = sources.add("--set".into(), None, text.clone());
         let o = parse_override(id, &sources.file(id).text.clone())?;
@@ -331,6 +349,9 @@ impl Elaborator<'_> {
                     .hint("rename one of them, or remove the one not wanted (check included files too)"));
                 }
                 defined_here.push(name);
+                if !self.program.composites.iter().any(|c| c.span == name.span) {
+                    self.program.composites.push(name.clone());
+                }
                 composites.insert(name.text.clone(), (name.clone(), body.clone()));
             }
         }
