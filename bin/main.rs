@@ -5,6 +5,7 @@ mod cli;
 mod host;
 mod modules_cmd;
 mod plot_cmd;
+mod report;
 mod results;
 mod run_cmd;
 mod sweep_cmd;

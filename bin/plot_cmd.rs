@@ -6,9 +6,11 @@
 //!   MANUAL line: the best return of the runs of an agent named `manual` in the sweep (the
 //!   paper plots the best of 30 keyboard trials), or of `--manual DIR`. Figures 5 and 6 (CoM
 //!   trajectory, snapshots) of the best learned episode are copied from the run directory that
-//!   holds them, if the agent recorded them.
+//!   holds them, if the agent recorded them. `report.md`: the per-agent table of
+//!   docs/results.md (window means, best episode, falls, first episode above MANUAL).
 
 use crate::chart::{Chart, Series};
+use crate::report;
 use crate::results::EpisodeTable;
 use skyrs_framework::output::write_atomic;
 use std::path::{Path, PathBuf};
@@ -85,7 +87,8 @@ fn sweep_figures(dir: &Path, manual: Option<&Path>) -> Result<Vec<PathBuf>, Stri
     let manual_dir = manual
         .map(Path::to_path_buf)
         .unwrap_or_else(|| dir.join("manual"));
-    let lines = best_return(&manual_dir)
+    let manual_best = best_return(&manual_dir);
+    let lines = manual_best
         .map(|b| vec![(format!("MANUAL (best {b:.1})"), b)])
         .unwrap_or_default();
     let chart = Chart {
@@ -98,7 +101,10 @@ fn sweep_figures(dir: &Path, manual: Option<&Path>) -> Result<Vec<PathBuf>, Stri
     };
     let fig4 = dir.join("fig4-learning-curves.svg");
     write_atomic(&fig4, chart.to_svg().as_bytes()).map_err(|e| e.to_string())?;
-    let mut written = vec![fig4];
+    let report = dir.join("report.md");
+    write_atomic(&report, report::sweep_report(dir, manual_best).as_bytes())
+        .map_err(|e| e.to_string())?;
+    let mut written = vec![fig4, report];
     written.extend(copy_best_gait_figures(dir)?);
     Ok(written)
 }
