@@ -12,7 +12,7 @@
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
 
-use crate::kinematics::LegChain;
+use crate::kinematics::{ChainFrames, LegChain};
 use crate::model::{Model, Side};
 use crate::sim::{DEFAULT_STAND_HEIGHT, JointTargets, Observation};
 
@@ -158,6 +158,10 @@ pub struct Balancer {
     gain: [f64; 2],
     /// Per-leg blend from the desired to the measured torso frame for swing-leg IK.
     swing_blend: [f64; 2],
+    /// Per leg, the joint angles last step's feed-forward evaluated the chain at, with those
+    /// frames: this step's IK starts from the same angles, so its first forward kinematics is
+    /// reused (only when the angles are bit-identical).
+    frames_at: [Option<([f64; 6], ChainFrames)>; 2],
 }
 
 impl Balancer {
@@ -181,6 +185,7 @@ impl Balancer {
             w_left: 0.5,
             gain: [1.0; 2],
             swing_blend: [0.0; 2],
+            frames_at: [None; 2],
         }
     }
 
@@ -193,6 +198,7 @@ impl Balancer {
     pub fn reset(&mut self) {
         self.initialised = false;
         self.support = Support::Double;
+        self.frames_at = [None; 2];
     }
 
     /// The sole positions the balancer holds the stance feet at (world).
@@ -350,13 +356,18 @@ impl Balancer {
             };
             let target = frame.inverse() * foot_world;
             let q = &mut self.q[i];
-            chain.solve(&target, q, self.config.ik_iterations);
+            let warm = self.frames_at[i]
+                .take()
+                .filter(|(at, _)| same_bits(at, q))
+                .map(|(_, f)| f);
+            chain.solve_from(&target, q, self.config.ik_iterations, warm);
             for (k, qk) in q.iter_mut().enumerate() {
                 *qk = qk.clamp(chain.lower[k], chain.upper[k]);
             }
             let mut tau = [0.0; 6];
             if self.config.feedforward {
                 let frames = chain.frames(q);
+                self.frames_at[i] = Some((*q, frames));
                 if reference.support.supports(side) {
                     let w = if side == Side::Left {
                         w_left
@@ -392,4 +403,10 @@ impl Balancer {
             }
         }
     }
+}
+
+/// Whether two angle vectors are equal bit for bit (so that anything computed from one holds
+/// for the other exactly).
+fn same_bits(a: &[f64; 6], b: &[f64; 6]) -> bool {
+    a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }

@@ -115,6 +115,11 @@ impl HumanoidEnv {
         self.sim.observation()
     }
 
+    /// The joint targets the balancer computed on the last step (what the simulator applied).
+    pub fn targets(&self) -> &JointTargets {
+        &self.targets
+    }
+
     /// The state (11).
     pub fn state(&self) -> [f64; 4] {
         self.task.state_vector(self.sim.observation())

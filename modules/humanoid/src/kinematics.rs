@@ -82,11 +82,24 @@ impl LegChain {
     /// Damped-least-squares IK: moves `q` (warm start in, solution out) so that the foot frame
     /// reaches `target` (root frame). Returns the remaining position error (m).
     pub fn solve(&self, target: &Isometry3<f64>, q: &mut [f64; 6], iterations: usize) -> f64 {
+        self.solve_from(target, q, iterations, None)
+    }
+
+    /// [`LegChain::solve`], given `initial = self.frames(q)` for the warm start if the caller
+    /// already has it (the balancer keeps the frames of last step's solution): the result is
+    /// bit-identical, one forward-kinematics evaluation cheaper.
+    pub fn solve_from(
+        &self,
+        target: &Isometry3<f64>,
+        q: &mut [f64; 6],
+        iterations: usize,
+        mut initial: Option<ChainFrames>,
+    ) -> f64 {
         // Small damping: the controller keeps the knee bent, far from the singularity.
         const LAMBDA2: f64 = 1e-6;
         let mut err = f64::INFINITY;
         for _ in 0..iterations {
-            let f = self.frames(q);
+            let f = initial.take().unwrap_or_else(|| self.frames(q));
             let cur = f.frames[5];
             let dp = target.translation.vector - cur.translation.vector;
             let dr = (target.rotation * cur.rotation.inverse()).scaled_axis();
