@@ -1,8 +1,8 @@
 //! The pipeline in one call: script text → program → (plugins) → checked graph → runtime.
 
-use crate::diag::{Diagnostic, SourceMap};
+use crate::diag::{Diagnostic, SourceMap, suggestion_hint};
 use crate::graph::Graph;
-use crate::graph::build::build_graph;
+use crate::graph::build::{build_graph, no_such_port};
 use crate::runtime::{Plan, Runtime};
 use crate::script::resolve::{LoadDecl, Program, SearchPath, resolve_agent, resolve_text};
 use skyrs_api::{Module, Registry, RunInfo};
@@ -118,6 +118,7 @@ fn load(
         for decl in &program.loads {
             plugins.load(decl, &options.search, registry)?;
         }
+        check_unused(&program, registry)?;
         // Inside its scope a composite wins over a module type of the same name, so such a
         // name would silently replace the type for every `module NAME ...` there.
         if let Some(c) = program
@@ -149,6 +150,39 @@ fn load(
             diagnostic: Box::new(diagnostic),
         }),
     }
+}
+
+/// The modules and connections of never-instantiated composites: every type registered, every
+/// connected port declared by its type.
+fn check_unused(program: &Program, registry: &Registry) -> Result<(), Diagnostic> {
+    for m in &program.unused_modules {
+        if registry.get(&m.ty.text).is_none() {
+            return Err(Diagnostic::at(
+                m.ty.span,
+                format!(
+                    "unknown module type `{}` (in a composite that is never used)",
+                    m.ty.text
+                ),
+            )
+            .hint(suggestion_hint(
+                &m.ty.text,
+                registry.names(),
+                "`skyrs modules` lists every module type (a plugin's types need `load \"PLUGIN\"` first)",
+            )));
+        }
+    }
+    for c in &program.unused_connections {
+        for end in [&c.from, &c.to] {
+            let Some(decl) = program.unused_modules.iter().find(|m| m.name == end.module) else {
+                continue;
+            };
+            let spec = &registry.get(&decl.ty.text).expect("checked above").spec;
+            if spec.port_index(&end.port).is_none() {
+                return Err(no_such_port(end, &decl.ty.text, spec));
+            }
+        }
+    }
+    Ok(())
 }
 
 impl Agent {

@@ -374,26 +374,29 @@ fn endpoint(graph: &Graph, program: &Program, end: &Endpoint) -> Result<Vec<Port
     if !ports.is_empty() {
         return Ok(ports);
     }
-    Err({
-        let names: Vec<&str> = spec.ports.iter().map(|p| p.name).collect();
-        let ty = program
-            .module(&end.module)
-            .map_or("", |m| m.ty.text.as_str());
-        let listing: Vec<String> = spec
-            .ports
-            .iter()
-            .map(|p| format!("{} ({} {})", p.name, p.kind.word(), p.signature()))
-            .collect();
-        Diagnostic::at(
-            end.span,
-            format!("module `{}` ({ty}) has no port `{}`", end.module, end.port),
-        )
-        .hint(suggestion_hint(
-            &end.port,
-            names.iter().copied(),
-            &format!("its ports: {}", listing.join(", ")),
-        ))
-    })
+    let ty = program
+        .module(&end.module)
+        .map_or("", |m| m.ty.text.as_str());
+    Err(no_such_port(end, ty, spec))
+}
+
+/// `module `m` (T) has no port `p``, with a did-you-mean and the type's ports listed.
+pub(crate) fn no_such_port(end: &Endpoint, ty: &str, spec: &ModuleSpec) -> Diagnostic {
+    let names: Vec<&str> = spec.ports.iter().map(|p| p.name).collect();
+    let listing: Vec<String> = spec
+        .ports
+        .iter()
+        .map(|p| format!("{} ({} {})", p.name, p.kind.word(), p.signature()))
+        .collect();
+    Diagnostic::at(
+        end.span,
+        format!("module `{}` ({ty}) has no port `{}`", end.module, end.port),
+    )
+    .hint(suggestion_hint(
+        &end.port,
+        names.iter().copied(),
+        &format!("its ports: {}", listing.join(", ")),
+    ))
 }
 
 fn check_kinds(

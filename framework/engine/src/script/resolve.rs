@@ -78,6 +78,11 @@ pub struct Program {
     /// Every composite definition met (each once, also those never instantiated), so the
     /// loader can refuse one named like a registered module type.
     pub composites: Vec<Ident>,
+    /// The modules and connections of composites that are never instantiated, from a scratch
+    /// expansion that checked their names (inner modules, exports); the loader checks their
+    /// types and ports against the registry, so a typo in an unused composite is not kept.
+    pub unused_modules: Vec<ModuleDecl>,
+    pub unused_connections: Vec<Connection>,
 }
 
 impl Program {
@@ -153,6 +158,7 @@ pub fn resolve_text(
     let mut elab = Elaborator {
         program: &mut program,
         composite_stack: Vec::new(),
+        instantiated: HashSet::new(),
     };
     let scope = elab.scope(&stmts, "", &HashMap::new(), false)?;
     if program.modules.is_empty() {
@@ -321,6 +327,8 @@ impl Scope {
 struct Elaborator<'a> {
     program: &'a mut Program,
     composite_stack: Vec<String>,
+    /// Definitions (by span) instantiated at least once.
+    instantiated: HashSet<Span>,
 }
 
 type Composites = HashMap<String, (Ident, Vec<Stmt>)>;
@@ -423,7 +431,44 @@ impl Elaborator<'_> {
                 _ => {}
             }
         }
+        for def in defined_here {
+            if !self.instantiated.contains(&def.span) {
+                self.check_unused(def, &composites)?;
+            }
+        }
         Ok(scope)
+    }
+
+    /// Expands a composite that is never instantiated into a scratch program, so that errors in
+    /// its body (unknown inner modules, bad exports) are reported all the same; its modules and
+    /// connections are kept for the loader to check types and ports.
+    fn check_unused(&mut self, def: &Ident, composites: &Composites) -> Result<(), Diagnostic> {
+        let Some((_, body)) = composites.get(&def.text) else {
+            return Ok(());
+        };
+        let kept = std::mem::take(self.program);
+        let result = self.instantiate(
+            def,
+            body,
+            &format!("<unused {}>", def.text),
+            def,
+            composites,
+        );
+        let scratch = std::mem::replace(self.program, kept);
+        result?;
+        for (modules, connections) in [
+            (scratch.modules, scratch.connections),
+            (scratch.unused_modules, scratch.unused_connections),
+        ] {
+            self.program.unused_modules.extend(modules);
+            self.program.unused_connections.extend(connections);
+        }
+        for c in scratch.composites {
+            if !self.program.composites.iter().any(|k| k.span == c.span) {
+                self.program.composites.push(c);
+            }
+        }
+        Ok(())
     }
 
     fn instantiate(
@@ -448,6 +493,7 @@ impl Elaborator<'_> {
             .hint("a composite may contain other composites, but not itself, directly or through others"));
         }
         self.composite_stack.push(def.text.clone());
+        self.instantiated.insert(def.span);
         let located: Vec<Located> = body
             .iter()
             .map(|s| Located {
