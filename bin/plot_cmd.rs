@@ -2,7 +2,8 @@
 //!
 //! - A run directory (it holds `episodes.csv`): `learning-curve.svg`, return per episode.
 //! - A sweep directory (it holds `summary.csv`): `fig4-learning-curves.svg` — mean return per
-//!   episode over runs with its 95% confidence band for every agent, logarithmic x axis, and the
+//!   episode over runs with its 95% confidence band for every agent (drawn where all of the
+//!   agent's runs reached the episode), logarithmic x axis, and the
 //!   MANUAL line: the best return of the runs of an agent named `manual` in the sweep (the
 //!   paper plots the best of 30 keyboard trials), or of `--manual DIR`. Figures 5 and 6 (CoM
 //!   trajectory, snapshots) of the best learned episode are copied from the run directory that
@@ -58,10 +59,24 @@ pub fn learning_curve(dir: &Path) -> Result<PathBuf, String> {
 
 fn sweep_figures(dir: &Path, manual: Option<&Path>) -> Result<Vec<PathBuf>, String> {
     let text = std::fs::read_to_string(dir.join("summary.csv")).map_err(|e| e.to_string())?;
+    // An episode's mean is drawn only where every run of the agent reached it: a tail that
+    // fewer runs reached (e.g. one run extended past the others) would jump to another mean.
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|f| f.len() >= 6)
+        .collect();
+    let most_runs = |name: &str| {
+        rows.iter()
+            .filter(|f| f[0] == name)
+            .filter_map(|f| f[2].parse::<usize>().ok())
+            .max()
+            .unwrap_or(0)
+    };
     let mut series: Vec<Series> = Vec::new();
-    for line in text.lines().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() < 6 {
+    for f in &rows {
+        if f[2].parse::<usize>().ok() != Some(most_runs(f[0])) {
             continue;
         }
         let name = f[0].to_string();
