@@ -316,15 +316,26 @@ struct Ctx<'a> {
     modules: &'a mut [Option<Box<dyn Module>>],
 }
 
-impl Context for Ctx<'_> {
-    fn emit(&mut self, signal: usize, value: Value) {
-        let id = self.base + signal;
+impl Ctx<'_> {
+    /// The global id of this module's port `port`; debug builds check that the module uses it
+    /// as the kind it declared.
+    #[inline]
+    fn port_id(&self, port: usize, kind: PortKind) -> usize {
+        let id = self.base + port;
         debug_assert_eq!(
             self.plan.kinds[id],
-            PortKind::Signal,
-            "emit on {}",
+            kind,
+            "{:?} port used as {kind:?}: {}",
+            self.plan.kinds[id],
             self.plan.port_label(id)
         );
+        id
+    }
+}
+
+impl Context for Ctx<'_> {
+    fn emit(&mut self, signal: usize, value: Value) {
+        let id = self.port_id(signal, PortKind::Signal);
         // An unconnected signal costs nothing.
         if self.plan.is_linked(id) {
             self.state.queue.push_back((id as u32, value));
@@ -334,25 +345,13 @@ impl Context for Ctx<'_> {
     }
 
     fn publish(&mut self, out: usize, value: Value) {
-        let id = self.base + out;
-        debug_assert_eq!(
-            self.plan.kinds[id],
-            PortKind::Out,
-            "publish on {}",
-            self.plan.port_label(id)
-        );
+        let id = self.port_id(out, PortKind::Out);
         let old = std::mem::replace(&mut self.state.values[id], value);
         forget_if_scalar(old);
     }
 
     fn published_mut(&mut self, out: usize) -> &mut Value {
-        let id = self.base + out;
-        debug_assert_eq!(
-            self.plan.kinds[id],
-            PortKind::Out,
-            "publish on {}",
-            self.plan.port_label(id)
-        );
+        let id = self.port_id(out, PortKind::Out);
         &mut self.state.values[id]
     }
 
