@@ -66,8 +66,9 @@ pub struct RunArgs {
     /// The root seed every module's random stream derives from.
     #[arg(long, default_value_t = 1, conflicts_with = "resume")]
     pub seed: u64,
-    /// Number of episodes (overrides the learning manager's `episodes`).
-    #[arg(long, conflicts_with = "resume")]
+    /// Number of episodes (overrides the learning manager's `episodes`); with --resume, the
+    /// count to continue to: more than the run was started with extends a finished run.
+    #[arg(long)]
     pub episodes: Option<u64>,
     /// The run directory (default: runs/AGENT-seedN, numbered if it exists).
     #[arg(long, value_name = "DIR", conflicts_with = "resume")]

@@ -164,6 +164,9 @@ fn prepare_resume(args: &RunArgs, dir: &Path) -> Result<Prepared, Refused> {
             dir.join("checkpoint.json").display()
         ))
     })?;
+    if let Some(total) = args.episodes {
+        extend_to(&mut settings, total, checkpoint.episode, dir)?;
+    }
     remove_stale_temporaries(dir);
     // The resolved text is the agent the run really ran (includes, composites and overrides
     // applied), whatever happened to the original file since.
@@ -184,6 +187,30 @@ fn prepare_resume(args: &RunArgs, dir: &Path) -> Result<Prepared, Refused> {
         settings,
         out_dir: dir.to_path_buf(),
         first_episode: checkpoint.episode,
+    })
+}
+
+/// `--resume DIR --episodes TOTAL`: the resumed run goes on to `TOTAL` episodes, also past the
+/// count it was started with (a finished run is extended). Nothing in a run depends on its
+/// episode count but the point where it stops, so the extended run is byte for byte the run
+/// that was started with `TOTAL`. `run.json` records the new count first, so that a resume of
+/// an interrupted extension keeps it.
+fn extend_to(settings: &mut Settings, total: u64, done: u64, dir: &Path) -> Result<(), Refused> {
+    if total <= done {
+        return Err(Refused(format!(
+            "error: `--episodes {total}`: the checkpoint in `{}` is already after {done} episode(s)\n  = hint: give more than {done} episodes to continue the run",
+            dir.display()
+        )));
+    }
+    if settings.episodes == Some(total) {
+        return Ok(());
+    }
+    settings.episodes = Some(total);
+    write_settings(dir, settings).map_err(|e| {
+        Refused(format!(
+            "error: cannot update `{}`: {e}",
+            dir.join("run.json").display()
+        ))
     })
 }
 
@@ -540,6 +567,11 @@ fn prepare_run_dir(out: Option<&Path>, load: &LoadArgs) -> Result<PathBuf, Refus
 
 fn write_run_info(dir: &Path, settings: &Settings, resolved: &str) -> std::io::Result<()> {
     write_atomic(&dir.join("agent.resolved"), resolved.as_bytes())?;
+    write_settings(dir, settings)
+}
+
+/// `run.json`: the options a `--resume` continues with.
+fn write_settings(dir: &Path, settings: &Settings) -> std::io::Result<()> {
     let mut info = serde_json::to_value(settings).expect("json");
     info["skyrs_version"] = env!("CARGO_PKG_VERSION").into();
     let text = serde_json::to_string_pretty(&info).expect("json") + "\n";

@@ -2,7 +2,9 @@
 //!
 //! The sweep is first written as a manifest (`manifest.tsv`), then each line is executed as a
 //! `skyrs run` child process. Run `r` uses seed `--seed + r`, the same for every agent, so methods
-//! are compared on the same random streams. A run whose directory holds `done` is skipped; one
+//! are compared on the same random streams. A run whose directory holds `done` is skipped, unless
+//! it was started with fewer episodes than `--episodes` now asks for: then it is extended from
+//! its checkpoint to the new count (byte-identical to a run started with that count). A run
 //! that holds a checkpoint is resumed; anything else is started afresh. At the end
 //! `aggregate.csv` (every episode of every run) and `summary.csv` (per agent and episode: runs,
 //! mean return, 95% confidence interval) are written and the figures are drawn (`skyrs plot`).
@@ -525,19 +527,40 @@ fn collect(dir: &Path) -> ExitCode {
     }
 }
 
-/// Runs one manifest entry as a child process unless it is already done.
+/// The episode count a run directory's `run.json` records, if it records one.
+fn recorded_episodes(dir: &Path) -> Option<u64> {
+    let text = std::fs::read_to_string(dir.join("run.json")).ok()?;
+    let doc: serde_json::Value = serde_json::from_str(&text).ok()?;
+    doc["episodes"].as_u64()
+}
+
+/// Runs one manifest entry as a child process unless it is already done. A run started with
+/// fewer episodes than the sweep now asks for is continued from its checkpoint to the new
+/// count (`skyrs run --resume DIR --episodes E`), finished or not.
 pub fn run_entry(entry: &Entry, settings: &RunSettings) -> Result<String, String> {
     let done_marker = entry.dir.join("done");
+    let checkpoint = entry.dir.join("checkpoint.json");
+    let recorded = recorded_episodes(&entry.dir);
+    let extend_to = match (settings.episodes, recorded) {
+        (Some(wanted), Some(had)) if wanted > had && checkpoint.exists() => Some(wanted),
+        _ => None,
+    };
     if done_marker.exists() {
-        return Ok("already done, skipped".into());
+        if extend_to.is_none() {
+            return Ok("already done, skipped".into());
+        }
+        std::fs::remove_file(&done_marker).map_err(|e| e.to_string())?;
     }
     std::fs::create_dir_all(&entry.dir).map_err(|e| e.to_string())?;
     let failed_marker = entry.dir.join("failed");
     let _ = std::fs::remove_file(&failed_marker);
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let mut cmd = Command::new(exe);
-    if entry.dir.join("checkpoint.json").exists() {
+    if checkpoint.exists() {
         cmd.args(["run", "--quiet", "--resume"]).arg(&entry.dir);
+        if let Some(e) = extend_to {
+            cmd.args(["--episodes", &e.to_string()]);
+        }
     } else {
         cmd.arg("run")
             .arg(&entry.agent)
@@ -569,7 +592,11 @@ pub fn run_entry(entry: &Entry, settings: &RunSettings) -> Result<String, String
         return Err(why);
     }
     std::fs::write(&done_marker, b"").map_err(|e| e.to_string())?;
-    Ok(format!("done in {:.1} s", t.elapsed().as_secs_f64()))
+    let took = t.elapsed().as_secs_f64();
+    Ok(match (extend_to, recorded) {
+        (Some(e), Some(had)) => format!("extended from {had} to {e} episodes in {took:.1} s"),
+        _ => format!("done in {took:.1} s"),
+    })
 }
 
 /// `aggregate.csv` and `summary.csv` from the finished runs.

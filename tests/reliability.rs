@@ -176,6 +176,35 @@ fn maze_killed_and_resumed_matches_a_straight_run() {
     );
 }
 
+/// `--resume DIR --episodes N` continues a finished run to N episodes: the same outputs as a
+/// run started with N, and `run.json` records N so that a later resume keeps it.
+#[test]
+fn a_finished_maze_run_extended_matches_a_straight_run() {
+    let dir = scratch("extended");
+    let d = dir.to_str().unwrap();
+    run_to_end(&["run", MAZE, "--quiet", "--episodes", "40", "--out", d]);
+    assert_eq!(checkpoint_episode(&dir), 39);
+    run_to_end(&["run", "--resume", d, "--episodes", "120", "--quiet"]);
+    assert_same(&straight_maze(120), &dir, &["episodes.csv", "params.json"]);
+    let settings: serde_json::Value = serde_json::from_slice(&read(&dir, "run.json")).unwrap();
+    assert_eq!(settings["episodes"], 120);
+    assert_eq!(settings["seed"], 1);
+
+    // A count the checkpoint is already past is refused, and changes nothing.
+    let before = read(&dir, "episodes.csv");
+    let out = skyrs()
+        .args(["run", "--resume", d, "--episodes", "100", "--quiet"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--episodes 100") && stderr.contains("after 119 episode(s)"),
+        "{stderr}"
+    );
+    assert_eq!(read(&dir, "episodes.csv"), before);
+}
+
 #[test]
 fn maze_with_sparse_checkpoints_killed_and_resumed_matches() {
     let (episodes, dir, _) = interrupted_maze(

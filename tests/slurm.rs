@@ -7,7 +7,7 @@
 //! that variable it says it is skipped and passes.
 //!
 //! Every comparison is byte for byte with the local backend's aggregate.csv and summary.csv for
-//! the same 2-agent × 2-run maze sweep.
+//! the same 2-agent × 2-run maze sweep (also the one for a sweep extended to more episodes).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -252,6 +252,42 @@ fn collect_reports_failed_runs() {
     );
     assert!(
         stderr.contains("index 1: maze-ql run 1") && stderr.contains("missing"),
+        "{stderr}"
+    );
+}
+
+/// A sweep asked again with more episodes extends its finished runs from their checkpoints; the
+/// result is the sweep that was started with the larger count, byte for byte.
+#[test]
+fn a_sweep_rerun_with_more_episodes_extends_its_runs() {
+    let (dir, agents) = setup("extend");
+    let local = local_sweep(&dir, &agents);
+    let out = dir.join("extended");
+    run_ok(
+        skyrs()
+            .arg("sweep")
+            .args(&agents)
+            .args(["--runs", RUNS, "--episodes", "15", "-j", "2", "--out"])
+            .arg(&out),
+    );
+    let mut cmd = skyrs();
+    sweep_args(&mut cmd, &agents, &out);
+    let extended = run_ok(cmd.args(["-j", "2"]));
+    let stderr = String::from_utf8_lossy(&extended.stderr);
+    assert_eq!(
+        stderr.matches("extended from 15 to 40 episodes").count(),
+        4,
+        "{stderr}"
+    );
+    assert_same_results(&local, &out);
+    // Asked once more, nothing is left to do.
+    let mut cmd = skyrs();
+    sweep_args(&mut cmd, &agents, &out);
+    let again = run_ok(&mut cmd);
+    let stderr = String::from_utf8_lossy(&again.stderr);
+    assert_eq!(
+        stderr.matches("already done, skipped").count(),
+        4,
         "{stderr}"
     );
 }
