@@ -1,6 +1,7 @@
 //! `skyrs`: the command-line program.
 
 mod chart;
+mod children;
 mod cli;
 mod host;
 mod modules_cmd;

@@ -15,9 +15,6 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-/// The exit code of a run stopped by SIGINT or SIGTERM (128 + SIGINT, the shell convention).
-const INTERRUPTED: i32 = 130;
-
 /// The module type whose `episode_start` marks the episode boundaries.
 const MANAGER_TYPE: &str = "LearningManager";
 const BOUNDARY_SIGNAL: &str = "episode_start";
@@ -451,7 +448,7 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
                 kept(),
                 out_dir.display()
             );
-            std::process::exit(INTERRUPTED);
+            std::process::exit(crate::children::INTERRUPTED);
         }
         Ok(outcome) => {
             if let Err(e) = saved {
@@ -513,7 +510,7 @@ fn install_interrupt_handler(flag: Arc<AtomicBool>) {
     let result = ctrlc::set_handler(move || {
         if flag.swap(true, Ordering::SeqCst) {
             eprintln!("interrupted again: exiting without waiting");
-            std::process::exit(INTERRUPTED);
+            std::process::exit(crate::children::INTERRUPTED);
         }
     });
     if let Err(e) = result {

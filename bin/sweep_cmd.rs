@@ -22,6 +22,7 @@
 //! manifest and `sweep.sbatch` (a job array over the manifest's indices) and submits it;
 //! `--collect DIR` aggregates what finished.
 
+use crate::children;
 use crate::cli::{SweepArgs, SweepBackend};
 use crate::results::{EpisodeTable, mean_ci95};
 use crate::{ExitCode, plot_cmd};
@@ -246,12 +247,16 @@ fn sweep_local(args: &SweepArgs, manifest: &Manifest, out: &Path) -> ExitCode {
     let failures = Mutex::new(Vec::new());
     let finished = Mutex::new(0usize);
     let jobs = args.jobs.max(1);
+    children::forward_interrupts();
     std::thread::scope(|scope| {
         for _ in 0..jobs {
             scope.spawn(|| {
                 loop {
                     // Take the entry in its own statement: a guard in a `while let` scrutinee
                     // would stay locked for the whole run and serialise the workers.
+                    if children::interrupted() {
+                        break;
+                    }
                     let next = queue.lock().unwrap().pop_front();
                     let Some(entry) = next else {
                         break;
@@ -260,7 +265,14 @@ fn sweep_local(args: &SweepArgs, manifest: &Manifest, out: &Path) -> ExitCode {
                     let mut done = finished.lock().unwrap();
                     *done += 1;
                     match result {
-                        Ok(note) => eprintln!(
+                        Ok(Ran::Interrupted) => eprintln!(
+                            "[{}/{}] {} run {}: interrupted (checkpointed)",
+                            *done,
+                            entries.len(),
+                            entry.name,
+                            entry.run
+                        ),
+                        Ok(Ran::Finished(note)) => eprintln!(
                             "[{}/{}] {} run {}: {note}",
                             *done,
                             entries.len(),
@@ -286,6 +298,17 @@ fn sweep_local(args: &SweepArgs, manifest: &Manifest, out: &Path) -> ExitCode {
         }
     });
     let wall = started.elapsed().as_secs_f64();
+    if children::interrupted() {
+        let done = entries
+            .iter()
+            .filter(|e| run_state(e) == RunState::Done)
+            .count();
+        eprintln!(
+            "sweep interrupted after {wall:.1} s: {done} of {} runs done, the others kept at their last checkpoint\n  = hint: run the same command again to continue",
+            entries.len()
+        );
+        std::process::exit(children::INTERRUPTED);
+    }
     if let Err(e) = aggregate(entries, out) {
         eprintln!("error: cannot aggregate: {e}");
         return ExitCode::RunFailed;
@@ -440,10 +463,18 @@ fn run_index(args: &SweepArgs, file: &Path) -> ExitCode {
         );
         return ExitCode::BadInput;
     };
+    children::forward_interrupts();
     match run_entry(entry, &manifest.settings) {
-        Ok(note) => {
+        Ok(Ran::Finished(note)) => {
             eprintln!("[{index}] {} run {}: {note}", entry.name, entry.run);
             ExitCode::Ok
+        }
+        Ok(Ran::Interrupted) => {
+            eprintln!(
+                "[{index}] {} run {}: interrupted (checkpointed; run this index again to resume)",
+                entry.name, entry.run
+            );
+            std::process::exit(children::INTERRUPTED);
         }
         Err(e) => {
             eprintln!("[{index}] {} run {}: FAILED: {e}", entry.name, entry.run);
@@ -527,6 +558,14 @@ fn collect(dir: &Path) -> ExitCode {
     }
 }
 
+/// How `run_entry` ended, when the run did not fail.
+pub enum Ran {
+    /// Finished (or already done): what happened, for the log.
+    Finished(String),
+    /// Stopped by an interrupt after writing its checkpoint; the next sweep resumes it.
+    Interrupted,
+}
+
 /// The episode count a run directory's `run.json` records, if it records one.
 fn recorded_episodes(dir: &Path) -> Option<u64> {
     let text = std::fs::read_to_string(dir.join("run.json")).ok()?;
@@ -537,7 +576,7 @@ fn recorded_episodes(dir: &Path) -> Option<u64> {
 /// Runs one manifest entry as a child process unless it is already done. A run started with
 /// fewer episodes than the sweep now asks for is continued from its checkpoint to the new
 /// count (`skyrs run --resume DIR --episodes E`), finished or not.
-pub fn run_entry(entry: &Entry, settings: &RunSettings) -> Result<String, String> {
+pub fn run_entry(entry: &Entry, settings: &RunSettings) -> Result<Ran, String> {
     let done_marker = entry.dir.join("done");
     let checkpoint = entry.dir.join("checkpoint.json");
     let recorded = recorded_episodes(&entry.dir);
@@ -547,7 +586,7 @@ pub fn run_entry(entry: &Entry, settings: &RunSettings) -> Result<String, String
     };
     if done_marker.exists() {
         if extend_to.is_none() {
-            return Ok("already done, skipped".into());
+            return Ok(Ran::Finished("already done, skipped".into()));
         }
         std::fs::remove_file(&done_marker).map_err(|e| e.to_string())?;
     }
@@ -577,10 +616,17 @@ pub fn run_entry(entry: &Entry, settings: &RunSettings) -> Result<String, String
         }
     }
     let t = Instant::now();
-    let output = cmd
-        .output()
-        .map_err(|e| format!("cannot start skyrs: {e}"))?;
+    let output = children::output(&mut cmd).map_err(|e| format!("cannot start skyrs: {e}"))?;
     let _ = std::fs::write(entry.dir.join("stderr.log"), &output.stderr);
+    // Killed by the signal itself (before its handler was installed) counts as interrupted too:
+    // its last checkpoint, if any, is intact.
+    let signalled = output
+        .status
+        .code()
+        .is_none_or(|c| c == children::INTERRUPTED);
+    if !output.status.success() && signalled && children::interrupted() {
+        return Ok(Ran::Interrupted);
+    }
     if !output.status.success() {
         let last = String::from_utf8_lossy(&output.stderr)
             .lines()
@@ -593,10 +639,10 @@ pub fn run_entry(entry: &Entry, settings: &RunSettings) -> Result<String, String
     }
     std::fs::write(&done_marker, b"").map_err(|e| e.to_string())?;
     let took = t.elapsed().as_secs_f64();
-    Ok(match (extend_to, recorded) {
+    Ok(Ran::Finished(match (extend_to, recorded) {
         (Some(e), Some(had)) => format!("extended from {had} to {e} episodes in {took:.1} s"),
         _ => format!("done in {took:.1} s"),
-    })
+    }))
 }
 
 /// `aggregate.csv` and `summary.csv` from the finished runs.
