@@ -16,8 +16,8 @@
 use crate::fa::{FaRef, check_len, fa_in_port};
 use crate::qlambda::{Cfg, Observed, PengQ, TraceKind, episode_of, learner_ports};
 use skyrs_api::{
-    Action, BuildArgs, ConfigError, ConfigKey, ConfigType, ConfigValue, Context, Module,
-    ModuleError, ModuleRng, ModuleSpec, PortSpec, PortType, Schedule, Value, rng_from_seed,
+    Action, BuildArgs, ConfigError, Context, Module, ModuleError, ModuleRng, ModuleSpec, PortSpec,
+    PortType, Value, rng_from_seed,
 };
 
 /// The two-layer learner without ports.
@@ -229,28 +229,7 @@ pub fn spec() -> ModuleSpec {
         type_name: "CohenHRL",
         doc: "Cohen's hierarchical RL, two layers, one reward (paper II-C, IV-B): the higher module picks a lower module m ∈ P(x) by Boltzmann over Q_H(x, m); lower module m (its own FA and sub-action space, ports lower0, lower1, … without gaps) picks u_m; both layers learn by Peng's Q(λ) from the same reward, bootstrapping from max_m' Q_H(x', m').",
         ports,
-        config: vec![
-            ConfigKey::real("gamma", 0.95, "discount factor γ"),
-            ConfigKey::real("lambda", 0.9, "trace decay λ"),
-            ConfigKey::new(
-                "alpha",
-                ConfigType::Block,
-                Schedule::decaying(0.3, 0.002, 0.05).to_config(),
-                "step size α = max(min, init·exp(−decay·N_eps)) of both layers",
-            ),
-            ConfigKey::new(
-                "tau",
-                ConfigType::Block,
-                Schedule::decaying(1.0, 0.002, 0.0).to_config(),
-                "temperature τ of both layers",
-            ),
-            ConfigKey::new(
-                "trace",
-                ConfigType::Str,
-                ConfigValue::Str("replacing".into()),
-                "\"replacing\" or \"accumulating\"",
-            ),
-        ],
+        config: Cfg::keys(),
     }
 }
 
@@ -371,6 +350,7 @@ impl Module for HrlModule {
 mod tests {
     use super::*;
     use crate::lfa::LinearFa;
+    use skyrs_api::Schedule;
 
     /// Two rooms joined by a door; start top-left, goal bottom-right, 8 moves at best.
     /// Lower module 0 moves horizontally {left, right}, lower module 1 vertically {up, down}.

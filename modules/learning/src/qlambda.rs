@@ -255,7 +255,24 @@ pub fn spec() -> ModuleSpec {
         type_name: "QLambda",
         doc: "Peng's Q(λ) (paper eqs. 1a–1d) on any FA module (LinearFA, WireFitting, StructuredFA): replacing or accumulating traces, λ = 0 gives Q(0); exploration by the FA's own selection at temperature τ. α and τ follow schedules over `episode`.",
         ports,
-        config: vec![
+        config: Cfg::keys(),
+    }
+}
+
+#[derive(serde::Deserialize)]
+pub(crate) struct Cfg {
+    pub gamma: f64,
+    pub lambda: f64,
+    pub alpha: Schedule,
+    pub tau: Schedule,
+    pub trace: TraceKind,
+}
+
+impl Cfg {
+    /// The config keys of `Cfg`, declared once for every Peng's Q(λ) learner (`QLambda`, and
+    /// both layers of `CohenHRL`).
+    pub fn keys() -> Vec<ConfigKey> {
+        vec![
             ConfigKey::real("gamma", 0.95, "discount factor γ"),
             ConfigKey::real("lambda", 0.9, "trace decay λ (0: Q(0))"),
             ConfigKey::new(
@@ -276,20 +293,9 @@ pub fn spec() -> ModuleSpec {
                 ConfigValue::Str("replacing".into()),
                 "eligibility trace: \"replacing\" (elementwise sign(∇)·max(|Tr|, |∇|)) or \"accumulating\"",
             ),
-        ],
+        ]
     }
-}
 
-#[derive(serde::Deserialize)]
-pub(crate) struct Cfg {
-    pub gamma: f64,
-    pub lambda: f64,
-    pub alpha: Schedule,
-    pub tau: Schedule,
-    pub trace: TraceKind,
-}
-
-impl Cfg {
     pub fn check(&self) -> Result<(), ConfigError> {
         if !(0.0..=1.0).contains(&self.gamma) {
             return Err(ConfigError::at("gamma", "must be in [0, 1]"));

@@ -5,10 +5,8 @@
 //! state and the action); the trajectory recorder is disabled so that its buffers' growth in
 //! a first episode does not count.
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::Path;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use skyrs_api::{
     BuildArgs, ConfigError, Context, Module, ModuleError, ModuleSpec, PortSpec, PortType, Registry,
@@ -17,26 +15,12 @@ use skyrs_api::{
 use skyrs_framework::{LoadOptions, NoPlugins, load_agent_text};
 use skyrs_humanoid::{EnvConfig, GaitConfig, HumanoidEnv, Model, ScriptedGait, TaskConfig};
 
-struct Counting;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: counting_alloc::Counting = counting_alloc::Counting;
 
 const SECONDS: f64 = 4.0;
 
@@ -76,12 +60,12 @@ impl Module for Probe {
         _: &Value,
         _: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        let now = ALLOCATIONS.load(Ordering::Relaxed);
+        let now = allocations();
         if slot == 0 {
             let d = now - self.last;
             self.deltas.push((!self.boundary).then_some(d));
             self.boundary = false;
-            self.last = ALLOCATIONS.load(Ordering::Relaxed);
+            self.last = allocations();
         } else {
             self.boundary = true;
         }
@@ -143,9 +127,9 @@ fn the_graph_allocates_per_physics_step_exactly_what_the_library_does() {
             env.primitives.start(a, env.sim.observation()).unwrap();
             boundary = true;
         }
-        let a0 = ALLOCATIONS.load(Ordering::Relaxed);
+        let a0 = allocations();
         let finished = env.step();
-        let d = ALLOCATIONS.load(Ordering::Relaxed) - a0;
+        let d = allocations() - a0;
         library.push((!boundary).then_some(d));
         boundary = false;
         if finished || env.is_done() {
