@@ -1,8 +1,7 @@
 // A learner named `learner` on the walking task, with the NGnet `basis` as its features.
-//
-// Include this before the walking task, so that the learner's end_of_episode slot runs before
-// the manager's (the manager advances `episode` when it handles the end of an episode, and the
-// terminal update belongs to the episode that just ended).
+// (The order of the connections does not matter: the learner reads `episode` when an episode
+// starts, so its terminal update uses the schedules of the episode that ended even though the
+// manager publishes the next number while it handles end_of_episode.)
 
 connect basis.features, learner.features
 connect task.end_of_episode, learner.end_of_episode

@@ -242,6 +242,7 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         hrl: None,
         obs: Observed::default(),
         reward: 0.0,
+        episode: 0,
     }))
 }
 
@@ -251,6 +252,8 @@ pub struct HrlModule {
     hrl: Option<CohenHrl>,
     obs: Observed,
     reward: f64,
+    /// N_eps of the episode in progress, read from `episode` at `episode_start` (see QLambda).
+    episode: u64,
 }
 
 impl Module for HrlModule {
@@ -302,7 +305,10 @@ impl Module for HrlModule {
     ) -> Result<(), ModuleError> {
         let hrl = self.hrl.as_mut().expect("started");
         let greedy = ctx.run_info().greedy;
-        let n_eps = episode_of(ctx, EPISODE);
+        if slot == EPISODE_START {
+            self.episode = episode_of(ctx, EPISODE);
+        }
+        let n_eps = self.episode;
         match slot {
             EPISODE_START => {
                 hrl.begin_episode();

@@ -321,6 +321,7 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         next: Observed::default(),
         action: Action::default(),
         reward: 0.0,
+        episode: 0,
     }))
 }
 
@@ -342,6 +343,11 @@ pub struct QLambda {
     next: Observed,
     action: Action,
     reward: f64,
+    /// N_eps of the episode in progress, read from `episode` when it starts: the manager
+    /// publishes the next number while it handles `end_of_episode`, so a read at the last
+    /// update would depend on whether this module's `end_of_episode` slot is connected before
+    /// or after the manager's.
+    episode: u64,
 }
 
 impl QLambda {
@@ -349,7 +355,7 @@ impl QLambda {
         if !self.pending || ctx.run_info().greedy {
             return Ok(());
         }
-        let alpha = self.alpha.at(episode_of(ctx, EPISODE));
+        let alpha = self.alpha.at(self.episode);
         let handle = self.fa.as_ref().expect("started");
         let mut fa = handle.lock();
         let v_next = if terminal {
@@ -394,6 +400,7 @@ impl Module for QLambda {
     ) -> Result<(), ModuleError> {
         match slot {
             EPISODE_START => {
+                self.episode = episode_of(ctx, EPISODE);
                 self.peng.clear_traces();
                 self.pending = false;
                 self.reward = 0.0;
@@ -409,7 +416,7 @@ impl Module for QLambda {
                 if ctx.run_info().greedy {
                     fa.greedy(&self.last.x, self.last.sel(), &mut self.action);
                 } else {
-                    let tau = self.tau.at(episode_of(ctx, EPISODE));
+                    let tau = self.tau.at(self.episode);
                     fa.select(
                         &self.last.x,
                         self.last.sel(),
@@ -619,6 +626,25 @@ mod tests {
         m.on_signal(END_OF_EPISODE, &Value::Bool(false), &mut ctx)
             .unwrap();
         assert_eq!(theta(&fa), before);
+    }
+
+    /// α (and τ) are those of the episode that started, even when `episode` already holds the
+    /// next number as `end_of_episode` arrives (the manager's slot connected before this one).
+    #[test]
+    fn the_schedules_follow_the_episode_that_started() {
+        let fa = FaRef::new(LinearFa::new(1, 1, 0.0));
+        let (mut m, mut ctx) = module_with(fa.clone(), false);
+        ctx.inputs.insert(EPISODE, Value::Int(0));
+        m.on_signal(EPISODE_START, &Value::Int(0), &mut ctx)
+            .unwrap();
+        m.on_signal(STATE, &Value::Vector(vec![1.0]), &mut ctx)
+            .unwrap();
+        m.on_signal(REWARD, &Value::Real(1.0), &mut ctx).unwrap();
+        // α(1000) = max(0.05, 0.3·e^−2) = 0.05; α(0) = 0.3
+        ctx.inputs.insert(EPISODE, Value::Int(1000));
+        m.on_signal(END_OF_EPISODE, &Value::Bool(true), &mut ctx)
+            .unwrap();
+        assert_eq!(fa.lock().params(), vec![0.3]);
     }
 
     #[test]
