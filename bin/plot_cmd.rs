@@ -14,6 +14,7 @@ use crate::chart::{Chart, Series};
 use crate::report;
 use crate::results::EpisodeTable;
 use skyrs_framework::output::write_atomic;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// Writes the figures for `dir`; returns the files written.
@@ -67,16 +68,17 @@ fn sweep_figures(dir: &Path, manual: Option<&Path>) -> Result<Vec<PathBuf>, Stri
         .map(|l| l.split(',').collect::<Vec<_>>())
         .filter(|f| f.len() >= 6)
         .collect();
-    let most_runs = |name: &str| {
-        rows.iter()
-            .filter(|f| f[0] == name)
-            .filter_map(|f| f[2].parse::<usize>().ok())
-            .max()
-            .unwrap_or(0)
-    };
+    // Each agent's largest run count: its curve is drawn over the episodes all its runs reached.
+    let mut most_runs: HashMap<&str, usize> = HashMap::new();
+    for f in &rows {
+        if let Ok(runs) = f[2].parse::<usize>() {
+            let most = most_runs.entry(f[0]).or_default();
+            *most = (*most).max(runs);
+        }
+    }
     let mut series: Vec<Series> = Vec::new();
     for f in &rows {
-        if f[2].parse::<usize>().ok() != Some(most_runs(f[0])) {
+        if f[2].parse::<usize>().ok() != Some(most_runs.get(f[0]).copied().unwrap_or(0)) {
             continue;
         }
         let name = f[0].to_string();
