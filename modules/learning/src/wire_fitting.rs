@@ -13,6 +13,13 @@
 //!
 //! Greedy action: the wire with the largest q_i, whose U_i it returns (then Q(x, U_i) = q_i =
 //! max_u Q). Exploration (WF-Boltzmann): a wire drawn by Boltzmann over the q_i, action U_i.
+//!
+//! Two things the paper leaves to the implementation, done as the authors' SkyAI does: the
+//! wires live in unit coordinates where [min, max] is [−1, 1] (`normalize`; SkyAI's agents scale
+//! actions to [−1, 1], and C is relative to that), and after every update each U_i is clamped
+//! to the range (`constrain`, SkyAI's min/max constraint). In metres over a few centimetres,
+//! C(max q − q_i) dominates d_i, and the U-gradient, which grows as 1/d_i², throws the wires
+//! metres outside the range within tens of episodes, where each means the same saturated move.
 
 use crate::fa::{ActionValue, FaModule, FaRef, Gradient, fa_out_port};
 use crate::lfa::dot;
@@ -32,10 +39,21 @@ pub struct WireFitting {
     pub dim: usize,
     pub wires: usize,
     pub c: f64,
-    /// Per wire: θ_i (`features`), then U_i (`dim`).
+    /// Per wire: θ_i (`features`), then U_i (`dim`) in unit coordinates (see `centre`).
     pub params: Vec<f64>,
+    /// Per action dimension: an action u is U = (u − centre) / half in the wires' unit
+    /// coordinates, where distances are measured and U_i learned (0 and 1: the action itself).
+    pub centre: Vec<f64>,
+    pub half: Vec<f64>,
+    /// Per action dimension (lower, upper) in unit coordinates: where updates keep every U_i;
+    /// `None`: anywhere.
+    pub bounds: Option<(Vec<f64>, Vec<f64>)>,
+    /// The gradient's Euclidean norm is scaled down to this when larger (0: never).
+    pub gradient_max: f64,
     q: Vec<f64>,
     w: Vec<f64>,
+    /// Scratch: an action in unit coordinates.
+    unit: Vec<f64>,
 }
 
 impl WireFitting {
@@ -63,8 +81,76 @@ impl WireFitting {
             wires: wires.len(),
             c,
             params,
+            centre: vec![0.0; dim],
+            half: vec![1.0; dim],
+            bounds: None,
+            gradient_max: 0.0,
             q: vec![0.0; wires.len()],
             w: vec![0.0; wires.len()],
+            unit: vec![0.0; dim],
+        }
+    }
+
+    /// Measures distances and learns the wires in coordinates where [min, max] is [−1, 1] per
+    /// action dimension (so that C weighs the same whatever the action's units).
+    pub fn normalized(mut self, min: &[f64], max: &[f64]) -> Self {
+        let centre: Vec<f64> = min.iter().zip(max).map(|(a, b)| (a + b) / 2.0).collect();
+        let half: Vec<f64> = min
+            .iter()
+            .zip(max)
+            .map(|(a, b)| if b > a { (b - a) / 2.0 } else { 1.0 })
+            .collect();
+        let (k, s) = (self.features, self.stride());
+        for i in 0..self.wires {
+            for (d, u) in self.params[i * s + k..(i + 1) * s].iter_mut().enumerate() {
+                *u = (*u - centre[d]) / half[d];
+            }
+        }
+        if let Some((lower, upper)) = &mut self.bounds {
+            for d in 0..lower.len() {
+                lower[d] = (lower[d] - centre[d]) / half[d];
+                upper[d] = (upper[d] - centre[d]) / half[d];
+            }
+        }
+        self.centre = centre;
+        self.half = half;
+        self
+    }
+
+    /// Keeps every U_i within the actions [lower, upper] (per dimension) after each update.
+    pub fn constrained(mut self, lower: &[f64], upper: &[f64]) -> Self {
+        let unit = |v: &[f64]| -> Vec<f64> {
+            v.iter()
+                .enumerate()
+                .map(|(d, x)| (x - self.centre[d]) / self.half[d])
+                .collect()
+        };
+        self.bounds = Some((unit(lower), unit(upper)));
+        self
+    }
+
+    /// `u` in unit coordinates, into the scratch buffer `unit`.
+    fn load_unit(&mut self, u: &[f64]) {
+        for (d, (t, x)) in self.unit.iter_mut().zip(u).enumerate() {
+            *t = (x - self.centre[d]) / self.half[d];
+        }
+    }
+
+    /// Scales the gradient down to norm `max` where it is larger (0: never).
+    pub fn with_gradient_max(mut self, max: f64) -> Self {
+        self.gradient_max = max;
+        self
+    }
+
+    /// The gradient in `g` scaled down to norm `gradient_max` if it is longer.
+    fn clip(&self, g: &mut [f64]) {
+        if self.gradient_max <= 0.0 {
+            return;
+        }
+        let norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm > self.gradient_max {
+            let s = self.gradient_max / norm;
+            g.iter_mut().for_each(|v| *v *= s);
         }
     }
 
@@ -124,11 +210,14 @@ impl WireFitting {
         (n / s, on_wire)
     }
 
+    /// Wire i's action U_i, in the action's own units.
     fn set_wire_action(&self, out: &mut Action, i: usize) {
         out.space = 0;
         out.index = i;
         out.params.clear();
-        out.params.extend_from_slice(self.wire(i));
+        let wire = self.wire(i);
+        out.params
+            .extend((0..self.dim).map(|d| self.centre[d] + self.half[d] * wire[d]));
     }
 }
 
@@ -144,7 +233,11 @@ impl ActionValue for WireFitting {
     }
     fn value(&mut self, x: &[f64], u: &Action) -> f64 {
         let best = self.compute_q(x);
-        self.interpolate(&u.params, best).0
+        self.load_unit(&u.params);
+        let unit = std::mem::take(&mut self.unit);
+        let q = self.interpolate(&unit, best).0;
+        self.unit = unit;
+        q
     }
     fn greedy(&mut self, x: &[f64], _sel: Option<&[i64]>, out: &mut Action) -> f64 {
         let best = self.compute_q(x);
@@ -162,14 +255,19 @@ impl ActionValue for WireFitting {
         let best = self.compute_q(x);
         let i = boltzmann(rng, &self.q, None, tau);
         self.set_wire_action(out, i);
-        let u = std::mem::take(&mut out.params);
-        let q = self.interpolate(&u, best).0;
-        out.params = u;
+        // On wire i: its own unit coordinates, not the round trip through the action's units.
+        let mut unit = std::mem::take(&mut self.unit);
+        unit.clear();
+        unit.extend_from_slice(self.wire(i));
+        let q = self.interpolate(&unit, best).0;
+        self.unit = unit;
         q
     }
     fn gradient(&mut self, x: &[f64], u: &Action, grad: &mut Gradient, offset: usize) -> f64 {
         let best = self.compute_q(x);
-        let (q_u, on_wire) = self.interpolate(&u.params, best);
+        self.load_unit(&u.params);
+        let unit = std::mem::take(&mut self.unit);
+        let (q_u, on_wire) = self.interpolate(&unit, best);
         let (k, dim, s_len) = (self.features, self.dim, self.stride());
         let n = self.num_params();
         let s: f64 = self.w.iter().sum();
@@ -183,6 +281,8 @@ impl ActionValue for WireFitting {
                 }
                 g[base + k..base + k + dim].fill(0.0);
             }
+            self.unit = unit;
+            self.clip(g);
             return q_u;
         }
         // g_i = ∂Q/∂d_i, and the sum that flows through max q.
@@ -201,19 +301,32 @@ impl ActionValue for WireFitting {
                 *gj = dq * xj;
             }
             let wire = &self.params[base + k..base + k + dim];
-            for ((gj, uj), aj) in g[base + k..base + k + dim]
-                .iter_mut()
-                .zip(wire)
-                .zip(&u.params)
-            {
+            for ((gj, uj), aj) in g[base + k..base + k + dim].iter_mut().zip(wire).zip(&unit) {
                 *gj = 2.0 * gd * (uj - aj);
             }
         }
+        self.unit = unit;
+        self.clip(g);
         q_u
     }
     fn add_scaled(&mut self, scale: f64, delta: &[f64], range: Range<usize>) {
-        for (t, d) in self.params[range.clone()].iter_mut().zip(&delta[range]) {
+        for (t, d) in self.params[range.clone()]
+            .iter_mut()
+            .zip(&delta[range.clone()])
+        {
             *t += scale * d;
+        }
+        let Some((lower, upper)) = &self.bounds else {
+            return;
+        };
+        let (k, s) = (self.features, self.stride());
+        for i in 0..self.wires {
+            let wire = i * s + k..(i + 1) * s;
+            if wire.start < range.end && range.start < wire.end {
+                for ((u, lo), hi) in self.params[wire].iter_mut().zip(lower).zip(upper) {
+                    *u = u.clamp(*lo, *hi);
+                }
+            }
         }
     }
     fn params(&self) -> Vec<f64> {
@@ -256,6 +369,23 @@ pub fn spec() -> ModuleSpec {
                 "wires per action dimension on the initial grid (empty: 3 each)",
             ),
             ConfigKey::real("c", 0.001, "smoothing factor C of eq. 6"),
+            ConfigKey::new(
+                "normalize",
+                ConfigType::Bool,
+                ConfigValue::Bool(true),
+                "measure distances and learn U_i in coordinates where [min, max] is [−1, 1] per dimension, so that C weighs the same in any units (SkyAI's wire-fitting works on actions scaled to [−1, 1]); false: in the action's own units",
+            ),
+            ConfigKey::new(
+                "constrain",
+                ConfigType::Bool,
+                ConfigValue::Bool(true),
+                "keep every U_i within [min, max] after each update (SkyAI's min/max constraint); false: wires move freely",
+            ),
+            ConfigKey::real(
+                "gradient_max",
+                0.0,
+                "the gradient ∇θQ is scaled down to this Euclidean norm when longer (SkyAI's GradientMax of its humanoid wire-fitting agents); 0: never",
+            ),
         ],
     }
 }
@@ -268,6 +398,9 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         max: Vec<f64>,
         levels: Vec<i64>,
         c: f64,
+        normalize: bool,
+        constrain: bool,
+        gradient_max: f64,
     }
     let cfg: Cfg = args.config.deserialize()?;
     if cfg.features < 1 {
@@ -303,7 +436,17 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
     if cfg.c < 0.0 || cfg.c.is_nan() {
         return Err(ConfigError::at("c", "must be 0 or more"));
     }
-    let fa = WireFitting::on_grid(cfg.features as usize, &levels, &cfg.min, &cfg.max, cfg.c);
+    let mut fa = WireFitting::on_grid(cfg.features as usize, &levels, &cfg.min, &cfg.max, cfg.c);
+    if cfg.normalize {
+        fa = fa.normalized(&cfg.min, &cfg.max);
+    }
+    if cfg.constrain {
+        fa = fa.constrained(&cfg.min, &cfg.max);
+    }
+    if cfg.gradient_max < 0.0 || cfg.gradient_max.is_nan() {
+        return Err(ConfigError::at("gradient_max", "must be 0 or more"));
+    }
+    fa = fa.with_gradient_max(cfg.gradient_max);
     Ok(Box::new(FaModule::new(FaRef::new(fa))))
 }
 
@@ -379,6 +522,106 @@ mod tests {
                 assert!(q <= best + 1e-12);
             }
         }
+    }
+
+    /// In unit coordinates a 3-wire grid over ±5 cm sits at −1, 0, 1, actions come out in metres,
+    /// and Q equals that of the same wires in metres with C scaled by half² (d_i scales by
+    /// 1/half², the weights' ratios do not change).
+    #[test]
+    fn normalized_wires_measure_distances_in_unit_coordinates() {
+        let mut unit =
+            WireFitting::on_grid(2, &[3], &[-0.05], &[0.05], 0.001).normalized(&[-0.05], &[0.05]);
+        let mut metres = WireFitting::on_grid(2, &[3], &[-0.05], &[0.05], 0.001 * 0.05 * 0.05);
+        assert_eq!(
+            [unit.wire(0), unit.wire(1), unit.wire(2)],
+            [[-1.0], [0.0], [1.0]]
+        );
+        let theta = [0.3, -0.2, 0.5, 0.5, 1.0, 0.9];
+        for (i, t) in theta.chunks(2).enumerate() {
+            unit.params[i * 3..i * 3 + 2].copy_from_slice(t);
+            metres.params[i * 3..i * 3 + 2].copy_from_slice(t);
+        }
+        let x = [0.6, 0.4];
+        let mut greedy = Action::default();
+        unit.greedy(&x, None, &mut greedy);
+        assert_eq!(
+            greedy.params,
+            vec![0.05],
+            "wire 2 (q = 0.9·0.4 + …) in metres"
+        );
+        for u in [-0.05, -0.031, 0.0, 0.012, 0.049] {
+            let a = Action {
+                space: 0,
+                index: 0,
+                params: vec![u],
+            };
+            let (qu, qm) = (unit.value(&x, &a), metres.value(&x, &a));
+            assert!((qu - qm).abs() < 1e-12, "u {u}: {qu} vs {qm}");
+        }
+    }
+
+    /// The gradient w.r.t. θ and the unit-coordinate wires, against finite differences.
+    #[test]
+    fn normalized_gradient_matches_finite_differences() {
+        let x = [0.1, 0.4, 0.3, 0.2];
+        for seed in 0..5 {
+            let mut fa = random_fa(seed).normalized(&[-1.0, -0.5], &[1.0, 0.5]);
+            for u in [[0.3, 0.1], [-0.8, 0.45], [0.05, -0.2]] {
+                let a = Action {
+                    space: 0,
+                    index: 0,
+                    params: u.to_vec(),
+                };
+                let err = gradient_error(&mut fa, &x, &a, 1e-6);
+                assert!(err < 1e-5, "seed {seed} u {u:?}: {err}");
+            }
+        }
+    }
+
+    /// The gradient is scaled down to `gradient_max` when longer, and left alone otherwise.
+    #[test]
+    fn gradient_max_bounds_the_gradient_norm() {
+        let x = [0.1, 0.4, 0.3, 0.2];
+        let a = Action {
+            space: 0,
+            index: 0,
+            params: vec![0.3, 0.1],
+        };
+        let norm = |fa: &mut WireFitting| {
+            let mut g = Gradient::new(fa.num_params());
+            fa.gradient(&x, &a, &mut g, 0);
+            g.values.iter().map(|v| v * v).sum::<f64>().sqrt()
+        };
+        let free = norm(&mut random_fa(3));
+        assert!(free > 0.0);
+        let clipped = norm(&mut random_fa(3).with_gradient_max(free / 2.0));
+        assert!(
+            (clipped - free / 2.0).abs() < 1e-12 * free,
+            "{clipped} vs {free}"
+        );
+        let loose = norm(&mut random_fa(3).with_gradient_max(2.0 * free));
+        assert_eq!(loose, free);
+    }
+
+    /// Updates clamp the wires they touch to the range, and only the wires; unconstrained
+    /// wires go where the update sends them.
+    #[test]
+    fn updates_keep_the_wires_within_the_action_range() {
+        let mut fa =
+            WireFitting::on_grid(2, &[2], &[-0.05], &[0.05], 0.001).constrained(&[-0.05], &[0.05]);
+        let mut free = WireFitting::on_grid(2, &[2], &[-0.05], &[0.05], 0.001);
+        // layout: θ_0 (2), U_0, θ_1 (2), U_1
+        let delta = [10.0, -10.0, 3.0, 10.0, 10.0, -3.0];
+        fa.add_scaled(1.0, &delta, 0..6);
+        free.add_scaled(1.0, &delta, 0..6);
+        assert_eq!(fa.params, vec![10.0, -10.0, 0.05, 10.0, 10.0, -0.05]);
+        assert_eq!(free.params, vec![10.0, -10.0, 2.95, 10.0, 10.0, -2.95]);
+        // A range that covers only θ_1 leaves U_0 as it is, even where it is out of range.
+        fa.params[2] = 0.5;
+        fa.add_scaled(1.0, &delta, 3..5);
+        assert_eq!(fa.params[2], 0.5);
+        fa.add_scaled(1.0, &[0.0; 6], 2..3);
+        assert_eq!(fa.params[2], 0.05);
     }
 
     #[test]
