@@ -90,6 +90,21 @@ pub fn output(cmd: &mut Command) -> std::io::Result<Output> {
     })
 }
 
+/// User + system CPU seconds of every child waited for so far (`getrusage(RUSAGE_CHILDREN)`):
+/// on a shared machine the work a sweep did, whatever its wall time.
+pub fn cpu_seconds() -> f64 {
+    // SAFETY: getrusage writes only into the struct it is given, which is zeroed plain data.
+    let usage = unsafe {
+        let mut usage: libc::rusage = std::mem::zeroed();
+        if libc::getrusage(libc::RUSAGE_CHILDREN, &mut usage) != 0 {
+            return f64::NAN;
+        }
+        usage
+    };
+    let seconds = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    seconds(usage.ru_utime) + seconds(usage.ru_stime)
+}
+
 fn interrupt(pid: u32) {
     let Ok(pid) = libc::pid_t::try_from(pid) else {
         return;

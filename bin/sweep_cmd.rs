@@ -316,9 +316,10 @@ fn sweep_local(args: &SweepArgs, manifest: &Manifest, out: &Path) -> ExitCode {
     let _ = plot_cmd::plot_dir(out, None);
     let failures = failures.into_inner().unwrap();
     eprintln!(
-        "sweep: {} runs ({} failed) in {wall:.1} s with {jobs} jobs; aggregate in {}",
+        "sweep: {} runs ({} failed) in {wall:.1} s with {jobs} jobs ({:.1} CPU s in the runs); aggregate in {}",
         entries.len(),
         failures.len(),
+        children::cpu_seconds(),
         out.join("aggregate.csv").display()
     );
     if failures.is_empty() {
