@@ -468,11 +468,11 @@ mod tests {
         fa
     }
 
-    #[test]
-    fn gradient_wrt_theta_and_u_matches_finite_differences() {
+    /// The analytic gradient of the FAs `make(seed)` against finite differences at a few u.
+    fn check_gradients(make: impl Fn(u64) -> WireFitting) {
         let x = [0.1, 0.4, 0.3, 0.2];
         for seed in 0..5 {
-            let mut fa = random_fa(seed);
+            let mut fa = make(seed);
             for u in [[0.3, 0.1], [-0.8, 0.45], [0.05, -0.2]] {
                 let a = Action {
                     space: 0,
@@ -484,6 +484,12 @@ mod tests {
                 assert!(err < 1e-5, "seed {seed} u {u:?}: {err}");
             }
         }
+    }
+
+    #[test]
+    fn gradient_wrt_theta_and_u_matches_finite_differences() {
+        check_gradients(random_fa);
+        let x = [0.1, 0.4, 0.3, 0.2];
         // A larger C makes the max-q term matter.
         let mut fa = random_fa(9);
         fa.c = 0.5;
@@ -563,19 +569,7 @@ mod tests {
     /// The gradient w.r.t. θ and the unit-coordinate wires, against finite differences.
     #[test]
     fn normalized_gradient_matches_finite_differences() {
-        let x = [0.1, 0.4, 0.3, 0.2];
-        for seed in 0..5 {
-            let mut fa = random_fa(seed).normalized(&[-1.0, -0.5], &[1.0, 0.5]);
-            for u in [[0.3, 0.1], [-0.8, 0.45], [0.05, -0.2]] {
-                let a = Action {
-                    space: 0,
-                    index: 0,
-                    params: u.to_vec(),
-                };
-                let err = gradient_error(&mut fa, &x, &a, 1e-6);
-                assert!(err < 1e-5, "seed {seed} u {u:?}: {err}");
-            }
-        }
+        check_gradients(|seed| random_fa(seed).normalized(&[-1.0, -0.5], &[1.0, 0.5]));
     }
 
     /// The gradient is scaled down to `gradient_max` when longer, and left alone otherwise.
