@@ -16,8 +16,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// convention).
 pub const INTERRUPTED: i32 = 130;
 
-/// Whether an interrupt arrived. Read and set only with `RUNNING` locked, so that a child is
-/// signalled exactly once whether it starts before or after the interrupt.
+/// Whether an interrupt arrived. Set, and read when a child is registered, with `RUNNING`
+/// locked, so that a child is signalled exactly once whether it starts before or after it.
 static INTERRUPT: AtomicBool = AtomicBool::new(false);
 /// Process ids of the children running now.
 static RUNNING: Mutex<Vec<u32>> = Mutex::new(Vec::new());
@@ -45,9 +45,9 @@ pub fn forward_interrupts() {
     }
 }
 
-/// Whether the sweep was interrupted: start no further run.
+/// Whether the sweep was interrupted: start no further run. (A run started just as the
+/// interrupt arrives is signalled when it registers, in `output`.)
 pub fn interrupted() -> bool {
-    let _running = RUNNING.lock().unwrap_or_else(|e| e.into_inner());
     INTERRUPT.load(Ordering::SeqCst)
 }
 

@@ -211,6 +211,12 @@ fn extend_to(settings: &mut Settings, total: u64, done: u64, dir: &Path) -> Resu
     })
 }
 
+/// The episode count a run directory's `run.json` records, if it has one and records a count.
+pub fn recorded_episodes(dir: &Path) -> Option<u64> {
+    let text = std::fs::read_to_string(dir.join("run.json")).ok()?;
+    serde_json::from_str::<Settings>(&text).ok()?.episodes
+}
+
 fn read_params(path: &Path) -> Result<Params, Refused> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| Refused(format!("error: cannot read `{}`: {e}", path.display())))?;

@@ -25,7 +25,7 @@
 use crate::children;
 use crate::cli::{SweepArgs, SweepBackend};
 use crate::results::{EpisodeTable, mean_ci95};
-use crate::{ExitCode, plot_cmd};
+use crate::{ExitCode, plot_cmd, run_cmd};
 use skyrs_framework::output::write_atomic;
 use std::collections::VecDeque;
 use std::fmt::Write as _;
@@ -567,20 +567,13 @@ pub enum Ran {
     Interrupted,
 }
 
-/// The episode count a run directory's `run.json` records, if it records one.
-fn recorded_episodes(dir: &Path) -> Option<u64> {
-    let text = std::fs::read_to_string(dir.join("run.json")).ok()?;
-    let doc: serde_json::Value = serde_json::from_str(&text).ok()?;
-    doc["episodes"].as_u64()
-}
-
 /// Runs one manifest entry as a child process unless it is already done. A run started with
 /// fewer episodes than the sweep now asks for is continued from its checkpoint to the new
 /// count (`skyrs run --resume DIR --episodes E`), finished or not.
 pub fn run_entry(entry: &Entry, settings: &RunSettings) -> Result<Ran, String> {
     let done_marker = entry.dir.join("done");
     let checkpoint = entry.dir.join("checkpoint.json");
-    let recorded = recorded_episodes(&entry.dir);
+    let recorded = run_cmd::recorded_episodes(&entry.dir);
     let extend_to = match (settings.episodes, recorded) {
         (Some(wanted), Some(had)) if wanted > had && checkpoint.exists() => Some(wanted),
         _ => None,

@@ -305,12 +305,10 @@ impl Module for HrlModule {
     ) -> Result<(), ModuleError> {
         let hrl = self.hrl.as_mut().expect("started");
         let greedy = ctx.run_info().greedy;
-        if slot == EPISODE_START {
-            self.episode = episode_of(ctx, EPISODE);
-        }
         let n_eps = self.episode;
         match slot {
             EPISODE_START => {
+                self.episode = episode_of(ctx, EPISODE);
                 hrl.begin_episode();
                 self.reward = 0.0;
             }

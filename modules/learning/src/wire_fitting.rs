@@ -92,47 +92,49 @@ impl WireFitting {
     }
 
     /// Measures distances and learns the wires in coordinates where [min, max] is [−1, 1] per
-    /// action dimension (so that C weighs the same whatever the action's units).
+    /// action dimension (so that C weighs the same whatever the action's units). For wires still
+    /// in action units, as built: before `constrained`.
     pub fn normalized(mut self, min: &[f64], max: &[f64]) -> Self {
+        debug_assert!(self.bounds.is_none(), "normalize before constraining");
         let centre: Vec<f64> = min.iter().zip(max).map(|(a, b)| (a + b) / 2.0).collect();
         let half: Vec<f64> = min
             .iter()
             .zip(max)
             .map(|(a, b)| if b > a { (b - a) / 2.0 } else { 1.0 })
             .collect();
-        let (k, s) = (self.features, self.stride());
-        for i in 0..self.wires {
-            for (d, u) in self.params[i * s + k..(i + 1) * s].iter_mut().enumerate() {
-                *u = (*u - centre[d]) / half[d];
-            }
-        }
-        if let Some((lower, upper)) = &mut self.bounds {
-            for d in 0..lower.len() {
-                lower[d] = (lower[d] - centre[d]) / half[d];
-                upper[d] = (upper[d] - centre[d]) / half[d];
-            }
-        }
         self.centre = centre;
         self.half = half;
+        let (k, s) = (self.features, self.stride());
+        for i in 0..self.wires {
+            for d in 0..self.dim {
+                let j = i * s + k + d;
+                self.params[j] = self.unit(d, self.params[j]);
+            }
+        }
         self
     }
 
     /// Keeps every U_i within the actions [lower, upper] (per dimension) after each update.
     pub fn constrained(mut self, lower: &[f64], upper: &[f64]) -> Self {
-        let unit = |v: &[f64]| -> Vec<f64> {
+        let unit_of = |v: &[f64]| -> Vec<f64> {
             v.iter()
                 .enumerate()
-                .map(|(d, x)| (x - self.centre[d]) / self.half[d])
+                .map(|(d, &x)| self.unit(d, x))
                 .collect()
         };
-        self.bounds = Some((unit(lower), unit(upper)));
+        self.bounds = Some((unit_of(lower), unit_of(upper)));
         self
     }
 
-    /// `u` in unit coordinates, into the scratch buffer `unit`.
+    /// Action component `x` of dimension `d` in unit coordinates.
+    fn unit(&self, d: usize, x: f64) -> f64 {
+        (x - self.centre[d]) / self.half[d]
+    }
+
+    /// Action `u` in unit coordinates, into the scratch buffer `unit` that `interpolate` reads.
     fn load_unit(&mut self, u: &[f64]) {
-        for (d, (t, x)) in self.unit.iter_mut().zip(u).enumerate() {
-            *t = (x - self.centre[d]) / self.half[d];
+        for (d, &x) in u.iter().enumerate().take(self.dim) {
+            self.unit[d] = self.unit(d, x);
         }
     }
 
@@ -180,16 +182,17 @@ impl WireFitting {
         best
     }
 
-    /// Q at `u` from the q_i in scratch, with the weights w_i = 1/d_i left in `w` (all zero but
-    /// the on-wire ones, set to 1, when u is on a wire). Returns (Q, on a wire).
-    fn interpolate(&mut self, u: &[f64], best: usize) -> (f64, bool) {
+    /// Q at the action in `unit` (unit coordinates) from the q_i in scratch, with the weights
+    /// w_i = 1/d_i left in `w` (all zero but the on-wire ones, set to 1, when the action is on a
+    /// wire). Returns (Q, on a wire).
+    fn interpolate(&mut self, best: usize) -> (f64, bool) {
         let qmax = self.q[best];
         let mut on_wire = false;
         for i in 0..self.wires {
             let dist: f64 = self
                 .wire(i)
                 .iter()
-                .zip(u)
+                .zip(&self.unit)
                 .map(|(a, b)| (a - b) * (a - b))
                 .sum();
             let d = dist + self.c * (qmax - self.q[i]);
@@ -234,10 +237,7 @@ impl ActionValue for WireFitting {
     fn value(&mut self, x: &[f64], u: &Action) -> f64 {
         let best = self.compute_q(x);
         self.load_unit(&u.params);
-        let unit = std::mem::take(&mut self.unit);
-        let q = self.interpolate(&unit, best).0;
-        self.unit = unit;
-        q
+        self.interpolate(best).0
     }
     fn greedy(&mut self, x: &[f64], _sel: Option<&[i64]>, out: &mut Action) -> f64 {
         let best = self.compute_q(x);
@@ -256,18 +256,14 @@ impl ActionValue for WireFitting {
         let i = boltzmann(rng, &self.q, None, tau);
         self.set_wire_action(out, i);
         // On wire i: its own unit coordinates, not the round trip through the action's units.
-        let mut unit = std::mem::take(&mut self.unit);
-        unit.clear();
-        unit.extend_from_slice(self.wire(i));
-        let q = self.interpolate(&unit, best).0;
-        self.unit = unit;
-        q
+        let at = i * self.stride() + self.features;
+        self.unit.copy_from_slice(&self.params[at..at + self.dim]);
+        self.interpolate(best).0
     }
     fn gradient(&mut self, x: &[f64], u: &Action, grad: &mut Gradient, offset: usize) -> f64 {
         let best = self.compute_q(x);
         self.load_unit(&u.params);
-        let unit = std::mem::take(&mut self.unit);
-        let (q_u, on_wire) = self.interpolate(&unit, best);
+        let (q_u, on_wire) = self.interpolate(best);
         let (k, dim, s_len) = (self.features, self.dim, self.stride());
         let n = self.num_params();
         let s: f64 = self.w.iter().sum();
@@ -281,7 +277,6 @@ impl ActionValue for WireFitting {
                 }
                 g[base + k..base + k + dim].fill(0.0);
             }
-            self.unit = unit;
             self.clip(g);
             return q_u;
         }
@@ -301,11 +296,14 @@ impl ActionValue for WireFitting {
                 *gj = dq * xj;
             }
             let wire = &self.params[base + k..base + k + dim];
-            for ((gj, uj), aj) in g[base + k..base + k + dim].iter_mut().zip(wire).zip(&unit) {
+            for ((gj, uj), aj) in g[base + k..base + k + dim]
+                .iter_mut()
+                .zip(wire)
+                .zip(&self.unit)
+            {
                 *gj = 2.0 * gd * (uj - aj);
             }
         }
-        self.unit = unit;
         self.clip(g);
         q_u
     }
