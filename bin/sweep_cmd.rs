@@ -573,7 +573,8 @@ pub enum Ran {
 pub fn run_entry(entry: &Entry, settings: &RunSettings) -> Result<Ran, String> {
     let done_marker = entry.dir.join("done");
     let checkpoint = entry.dir.join("checkpoint.json");
-    let recorded = run_cmd::recorded_episodes(&entry.dir);
+    // A run started without `--episodes` ran its agent's own count: the episodes it logged.
+    let recorded = run_cmd::recorded_episodes(&entry.dir).or_else(|| logged_episodes(&entry.dir));
     let extend_to = match (settings.episodes, recorded) {
         (Some(wanted), Some(had)) if wanted > had && checkpoint.exists() => Some(wanted),
         _ => None,
@@ -637,6 +638,12 @@ pub fn run_entry(entry: &Entry, settings: &RunSettings) -> Result<Ran, String> {
         (Some(e), Some(had)) => format!("extended from {had} to {e} episodes in {took:.1} s"),
         _ => format!("done in {took:.1} s"),
     }))
+}
+
+/// How many episodes a run directory's `episodes.csv` holds, if it has one.
+fn logged_episodes(dir: &Path) -> Option<u64> {
+    let table = EpisodeTable::read(&dir.join("episodes.csv")).ok()?;
+    Some(table.rows.len() as u64)
 }
 
 /// `aggregate.csv` and `summary.csv` from the finished runs.

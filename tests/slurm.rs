@@ -292,6 +292,43 @@ fn a_sweep_rerun_with_more_episodes_extends_its_runs() {
     );
 }
 
+/// A sweep started without `--episodes` ran each agent's own count (150 for the maze); asked
+/// again with more, it extends those runs too.
+#[test]
+fn a_sweep_of_the_agents_own_count_extends_to_more_episodes() {
+    let (dir, agents) = setup("extend-own");
+    let out = dir.join("sweep");
+    let sweep = |episodes: Option<&str>| {
+        let mut cmd = skyrs();
+        cmd.arg("sweep")
+            .args(&agents)
+            .args(["--runs", RUNS, "-j", "2", "--out"])
+            .arg(&out);
+        if let Some(e) = episodes {
+            cmd.args(["--episodes", e]);
+        }
+        String::from_utf8_lossy(&run_ok(&mut cmd).stderr).into_owned()
+    };
+    sweep(None);
+    let stderr = sweep(Some("160"));
+    assert_eq!(
+        stderr.matches("extended from 150 to 160 episodes").count(),
+        4,
+        "{stderr}"
+    );
+    for agent in ["maze-ql", "maze-ql-gamma08"] {
+        for run in 0..2 {
+            let csv = std::fs::read_to_string(out.join(format!("{agent}/run-{run}/episodes.csv")))
+                .unwrap();
+            assert_eq!(
+                csv.lines().count(),
+                161,
+                "{agent} run {run}: header + 160 episodes"
+            );
+        }
+    }
+}
+
 fn command_text(program: &str, args: &[&str]) -> String {
     match Command::new(program).args(args).output() {
         Ok(o) => format!(

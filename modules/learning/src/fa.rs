@@ -49,10 +49,17 @@ pub trait ActionValue: Send {
 
 /// A sparse-by-blocks gradient in a dense buffer: `values` has length |θ|; only `ranges` are
 /// nonzero, so clearing and applying cost the touched size, not |θ|.
+///
+/// The FA also says, per block, whether a replacing eligibility trace may replace it
+/// (`accumulating[i]` false) or must accumulate it as printed in (1d) (true): replacing suits
+/// weights of nonnegative features, not parameters such as wire-fitting's wire positions U_i,
+/// whose gradient changes sign from step to step.
 #[derive(Clone, Debug, Default)]
 pub struct Gradient {
     pub values: Vec<f64>,
     pub ranges: Vec<Range<usize>>,
+    /// Per range: whether traces accumulate it even when they replace elsewhere.
+    pub accumulating: Vec<bool>,
 }
 
 impl Gradient {
@@ -60,6 +67,7 @@ impl Gradient {
         Self {
             values: vec![0.0; len],
             ranges: Vec::new(),
+            accumulating: Vec::new(),
         }
     }
 
@@ -68,6 +76,7 @@ impl Gradient {
         for r in self.ranges.drain(..) {
             self.values[r].fill(0.0);
         }
+        self.accumulating.clear();
         if self.values.len() != len {
             self.values.clear();
             self.values.resize(len, 0.0);
@@ -76,8 +85,14 @@ impl Gradient {
 
     /// The block at `range`, recorded as touched, for the FA to fill.
     pub fn block(&mut self, range: Range<usize>) -> &mut [f64] {
-        self.ranges.push(range.clone());
+        self.touch(range.clone(), false);
         &mut self.values[range]
+    }
+
+    /// Records `range` as touched (the FA fills `values` itself); `accumulating`: see the type.
+    pub fn touch(&mut self, range: Range<usize>, accumulating: bool) {
+        self.ranges.push(range);
+        self.accumulating.push(accumulating);
     }
 
     /// The gradient as a dense vector (tests).

@@ -11,7 +11,9 @@
 //!   ∇_i ≠ 0, (Tr ⊕ ∇)_i = sign(∇_i)·max(|Tr_i|, |∇_i|); other components keep Tr_i. With a table
 //!   (∇ an indicator) this is [23]'s "set the trace to 1"; with nonnegative features (NGnet, whose
 //!   φ sums to 1) it is max(Tr_i, φ_i), so a trace never exceeds the largest activation it had,
-//!   however often a state recurs — which is what makes replacing traces stable.
+//!   however often a state recurs — which is what makes replacing traces stable. Blocks the
+//!   FA marks as accumulating ([`Gradient::accumulating`], e.g. wire-fitting's U_i) are
+//!   accumulated even then.
 //!
 //! λ = 0 gives Q(0): the trace stays zero and (1c) is one-step Q-learning (e' ∇Q).
 //! A terminal transition uses V(x') = 0; see [`QLambda`] for the task protocol.
@@ -132,17 +134,17 @@ impl PengQ {
             self.clear_traces();
         } else {
             let (scale, inv) = (self.scale, 1.0 / self.scale);
-            for r in &self.grad.ranges {
+            for (r, &accumulating) in self.grad.ranges.iter().zip(&self.grad.accumulating) {
                 let (tr, g) = (&mut self.t[r.clone()], &self.grad.values[r.clone()]);
                 match self.trace_kind {
-                    TraceKind::Accumulating => {
-                        tr.iter_mut().zip(g).for_each(|(t, g)| *t += g * inv)
+                    TraceKind::Replacing if !accumulating => {
+                        tr.iter_mut().zip(g).for_each(|(t, g)| {
+                            if *g != 0.0 {
+                                *t = g.signum() * (*t * scale).abs().max(g.abs()) * inv;
+                            }
+                        })
                     }
-                    TraceKind::Replacing => tr.iter_mut().zip(g).for_each(|(t, g)| {
-                        if *g != 0.0 {
-                            *t = g.signum() * (*t * scale).abs().max(g.abs()) * inv;
-                        }
-                    }),
+                    _ => tr.iter_mut().zip(g).for_each(|(t, g)| *t += g * inv),
                 }
             }
             self.scale *= decay;
@@ -506,6 +508,52 @@ mod tests {
         let expect_tr = [0.225, 0.225, 0.0, 0.2025, 0.0, 0.0];
         for (a, b) in q.trace().iter().zip(expect_tr) {
             assert!((a - b).abs() < 1e-12, "{:?}", q.trace());
+        }
+    }
+
+    /// Under replacing traces, the blocks an FA marks as accumulating (wire-fitting's U_i) get
+    /// Tr + ∇ of (1d), the others sign(∇)·max(|Tr|, |∇|).
+    #[test]
+    fn replacing_traces_accumulate_the_blocks_the_fa_marks() {
+        use crate::wire_fitting::WireFitting;
+        for accumulate in [true, false] {
+            // One action dimension over [-1, 1], wires at -1, 0, 1; two features.
+            let mut fa = WireFitting::on_grid(2, &[3], &[-1.0], &[1.0], 0.001)
+                .with_accumulating_u_traces(accumulate);
+            let theta = [0.3, -0.2, 0.5, 0.1, -0.4, 0.6];
+            for (i, t) in theta.chunks(2).enumerate() {
+                fa.params[i * 3..i * 3 + 2].copy_from_slice(t);
+            }
+            let (x, u) = (
+                [0.7, 0.3],
+                Action {
+                    space: 0,
+                    index: 0,
+                    params: vec![0.3],
+                },
+            );
+            let n = fa.num_params();
+            let mut g = Gradient::new(n);
+            fa.clone().gradient(&x, &u, &mut g, 0);
+            let before: Vec<f64> = (0..n)
+                .map(|j| 0.05 * (j as f64 + 1.0) * (-1f64).powi(j as i32))
+                .collect();
+            let mut q = PengQ::new(n, 0.9, 0.5, TraceKind::Replacing);
+            q.set_trace(&before);
+            q.update(&mut fa, &x, None, &u, 0.0, 0.0, 0.0);
+            for (j, ((t, b), g)) in q.trace().iter().zip(&before).zip(&g.values).enumerate() {
+                let is_u = j % 3 == 2;
+                assert!(*g != 0.0, "component {j} has a gradient");
+                let expect = if is_u && accumulate {
+                    0.45 * (b + g)
+                } else {
+                    0.45 * g.signum() * b.abs().max(g.abs())
+                };
+                assert!(
+                    (t - expect).abs() < 1e-12,
+                    "accumulate {accumulate}, {j}: {t} vs {expect}"
+                );
+            }
         }
     }
 

@@ -50,6 +50,10 @@ pub struct WireFitting {
     pub bounds: Option<(Vec<f64>, Vec<f64>)>,
     /// The gradient's Euclidean norm is scaled down to this when larger (0: never).
     pub gradient_max: f64,
+    /// Whether eligibility traces accumulate the U_i even where they replace (see
+    /// [`Gradient`]): SkyAI replaces the traces of θ only, having found learning unstable when
+    /// every parameter's trace was replaced.
+    pub accumulate_u_traces: bool,
     q: Vec<f64>,
     w: Vec<f64>,
     /// Scratch: an action in unit coordinates.
@@ -85,6 +89,7 @@ impl WireFitting {
             half: vec![1.0; dim],
             bounds: None,
             gradient_max: 0.0,
+            accumulate_u_traces: false,
             q: vec![0.0; wires.len()],
             w: vec![0.0; wires.len()],
             unit: vec![0.0; dim],
@@ -141,6 +146,12 @@ impl WireFitting {
     /// Scales the gradient down to norm `max` where it is larger (0: never).
     pub fn with_gradient_max(mut self, max: f64) -> Self {
         self.gradient_max = max;
+        self
+    }
+
+    /// Eligibility traces accumulate the U_i even where they replace (see the field).
+    pub fn with_accumulating_u_traces(mut self, accumulate: bool) -> Self {
+        self.accumulate_u_traces = accumulate;
         self
     }
 
@@ -267,7 +278,12 @@ impl ActionValue for WireFitting {
         let (k, dim, s_len) = (self.features, self.dim, self.stride());
         let n = self.num_params();
         let s: f64 = self.w.iter().sum();
-        let g = grad.block(offset..offset + n);
+        for i in 0..self.wires {
+            let base = offset + i * s_len;
+            grad.touch(base..base + k, false);
+            grad.touch(base + k..base + s_len, self.accumulate_u_traces);
+        }
+        let g = &mut grad.values[offset..offset + n];
         if on_wire {
             for i in 0..self.wires {
                 let dq = self.w[i] / s;
@@ -384,6 +400,12 @@ pub fn spec() -> ModuleSpec {
                 0.0,
                 "the gradient ∇θQ is scaled down to this Euclidean norm when longer (SkyAI's GradientMax of its humanoid wire-fitting agents); 0: never",
             ),
+            ConfigKey::new(
+                "u_trace",
+                ConfigType::Str,
+                ConfigValue::Str("replacing".into()),
+                "how a learner's replacing eligibility trace treats the U_i: \"replacing\", like θ, or \"accumulating\" (as SkyAI does: it replaces the traces of θ only, having found learning unstable when every parameter's trace was replaced). Accumulating learner traces accumulate everything",
+            ),
         ],
     }
 }
@@ -399,6 +421,13 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         normalize: bool,
         constrain: bool,
         gradient_max: f64,
+        u_trace: UTrace,
+    }
+    #[derive(serde::Deserialize, PartialEq)]
+    #[serde(rename_all = "lowercase")]
+    enum UTrace {
+        Accumulating,
+        Replacing,
     }
     let cfg: Cfg = args.config.deserialize()?;
     if cfg.features < 1 {
@@ -444,7 +473,9 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
     if cfg.gradient_max < 0.0 || cfg.gradient_max.is_nan() {
         return Err(ConfigError::at("gradient_max", "must be 0 or more"));
     }
-    fa = fa.with_gradient_max(cfg.gradient_max);
+    fa = fa
+        .with_gradient_max(cfg.gradient_max)
+        .with_accumulating_u_traces(cfg.u_trace == UTrace::Accumulating);
     Ok(Box::new(FaModule::new(FaRef::new(fa))))
 }
 
