@@ -427,4 +427,58 @@ mod tests {
             );
         }
     }
+
+    /// The terminal update of an episode uses α of the episode that started, whatever
+    /// `episode` reads by the time the end arrives (the manager may count the episode done
+    /// before the learner hears of its end).
+    #[test]
+    fn the_schedules_follow_the_episode_that_started() {
+        let spec = spec();
+        let config = skyrs_api::Config::with_defaults(
+            &spec.config,
+            &[
+                ("lambda", skyrs_api::ConfigValue::Real(0.0)),
+                ("gamma", skyrs_api::ConfigValue::Real(0.5)),
+            ],
+        );
+        let args = BuildArgs {
+            name: "hrl",
+            config: &config,
+            seed: 1,
+            base_dir: None,
+        };
+        let mut m = build(&args).unwrap();
+        // The test context reports every port connected: a higher module over all eight
+        // lower modules, each one a single action on one feature.
+        let higher = FaRef::new(LinearFa::new(1, MAX_LOWERS, 0.0));
+        let lowers: Vec<FaRef> = (0..MAX_LOWERS)
+            .map(|_| FaRef::new(LinearFa::new(1, 1, 0.0)))
+            .collect();
+        let (h, l) = (higher.clone(), lowers.clone());
+        let mut ctx = skyrs_api::testing::TestContext::new().on_call(move |port, arg| match port {
+            HIGHER => Ok(h.to_value()),
+            FEATURES => Ok(arg.clone()),
+            p if (LOWER0..LOWER0 + MAX_LOWERS).contains(&p) => Ok(l[p - LOWER0].to_value()),
+            _ => unreachable!(),
+        });
+        m.start(&mut ctx).unwrap();
+        ctx.inputs.insert(EPISODE, Value::Int(0));
+        m.on_signal(EPISODE_START, &Value::Int(0), &mut ctx)
+            .unwrap();
+        m.on_signal(STATE, &Value::Vector(vec![1.0]), &mut ctx)
+            .unwrap();
+        let chosen = ctx.take_emitted()[0].1.as_action().unwrap().space;
+        m.on_signal(REWARD, &Value::Real(1.0), &mut ctx).unwrap();
+        // α(1000) = max(0.05, 0.3·e^−2) = 0.05; α(0) = 0.3: a terminal target of 1 from Q = 0.
+        ctx.inputs.insert(EPISODE, Value::Int(1000));
+        m.on_signal(END_OF_EPISODE, &Value::Bool(true), &mut ctx)
+            .unwrap();
+        let mut expect_higher = vec![0.0; MAX_LOWERS];
+        expect_higher[chosen] = 0.3;
+        assert_eq!(higher.lock().params(), expect_higher);
+        for (i, lower) in lowers.iter().enumerate() {
+            let expect = if i == chosen { 0.3 } else { 0.0 };
+            assert_eq!(lower.lock().params(), vec![expect], "lower {i}");
+        }
+    }
 }
