@@ -116,6 +116,8 @@ pub fn sweep_report(dir: &Path, manual: Option<f64>) -> String {
         }
         let mut best: Option<(f64, Option<f64>)> = None;
         let (mut falls, mut total) = (0usize, 0usize);
+        // Runs made before the task reported blow-ups have no such column.
+        let mut blowups: Option<usize> = None;
         for t in &agent.runs {
             let r = t.column("return").unwrap_or_default();
             let d = t.column("distance");
@@ -128,6 +130,9 @@ pub fn sweep_report(dir: &Path, manual: Option<f64>) -> String {
                 falls += f.iter().filter(|&&x| x > 0.5).count();
                 total += f.len();
             }
+            if let Some(b) = t.column("blowup") {
+                *blowups.get_or_insert(0) += b.iter().filter(|&&x| x > 0.5).count();
+            }
         }
         let best = match best {
             Some((r, Some(d))) => format!("{r:.1} ({d:.2} m)"),
@@ -135,7 +140,10 @@ pub fn sweep_report(dir: &Path, manual: Option<f64>) -> String {
             None => "–".into(),
         };
         let fell = if total > 0 {
-            format!("{falls}/{total}")
+            match blowups {
+                Some(b) if b > 0 => format!("{falls}/{total} ({b} simulator blow-ups)"),
+                _ => format!("{falls}/{total}"),
+            }
         } else {
             "–".into()
         };
@@ -187,6 +195,21 @@ mod tests {
             "{report}"
         );
         assert!(!report.contains("| manual |"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn blow_ups_are_counted_among_the_falls() {
+        let dir = std::env::temp_dir().join(format!("skyrs-report-b-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let d = dir.join("m/run-0");
+        std::fs::create_dir_all(&d).unwrap();
+        let csv = "episode,return,steps,distance,fell,blowup,time\n\
+                   0,-50,1,0,1,1,0.5\n1,-40,1,0.1,1,0,2\n2,10,1,0.3,0,0,75\n";
+        std::fs::write(d.join("episodes.csv"), csv).unwrap();
+        let report = sweep_report(&dir, None);
+        let row = report.lines().find(|l| l.starts_with("| m |")).unwrap();
+        assert!(row.contains("| 2/3 (1 simulator blow-ups) |"), "{report}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

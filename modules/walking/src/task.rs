@@ -88,7 +88,7 @@ pub fn spec() -> ModuleSpec {
             PortSpec::out(
                 "report",
                 PortType::Record,
-                "distance (forward CoM displacement, m; 0 after a blow-up), fell (1/0; a simulator blow-up counts as a fall), time (simulated s) of the current episode, final at its end",
+                "distance (forward CoM displacement, m; 0 after a blow-up), fell (1/0; a simulator blow-up counts as a fall), blowup (1/0: the fall was a simulator blow-up), time (simulated s) of the current episode, final at its end",
             ),
         ],
         config: vec![
@@ -157,6 +157,7 @@ impl WalkingTaskModule {
         let fields = [
             self.distance,
             f64::from(u8::from(self.task.fell())),
+            f64::from(u8::from(self.task.blew_up())),
             self.time,
         ];
         match ctx.published_mut(REPORT) {
@@ -167,7 +168,7 @@ impl WalkingTaskModule {
             }
             other => {
                 *other = Value::Record(
-                    ["distance", "fell", "time"]
+                    ["distance", "fell", "blowup", "time"]
                         .iter()
                         .zip(fields)
                         .map(|(k, v)| (k.to_string(), v))

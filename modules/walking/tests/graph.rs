@@ -147,6 +147,7 @@ fn a_fast_swing_sequence_through_the_modules_falls_and_is_detected() {
     let row = episode_row(&out);
     println!("fast swing: {row:?}");
     assert_eq!(field(&row, "fell"), "1");
+    assert_eq!(field(&row, "blowup"), "0", "a fall of a sound simulation");
     let ret: f64 = field(&row, "return").parse().unwrap();
     assert!(ret < -40.0, "the fall penalty is in the return: {ret}");
     let time: f64 = field(&row, "time").parse().unwrap();
