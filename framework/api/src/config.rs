@@ -280,10 +280,24 @@ impl Config {
     }
 
     /// Deserialises the whole configuration into `T` (typically a struct with one field per
-    /// declared key). Errors name the offending key.
+    /// declared key). Errors name the offending key (the engine then points at its value),
+    /// and the path inside it for a nested block: e.g. an unknown variant of a string-valued
+    /// enum, which the engine's type check (a string is a string) lets through.
     pub fn deserialize<T: DeserializeOwned>(&self) -> Result<T, ConfigError> {
         let json = ConfigValue::Block(self.entries.clone()).to_json();
-        serde_json::from_value(json).map_err(|e| ConfigError::new(e.to_string()))
+        serde_path_to_error::deserialize(json).map_err(|e| {
+            let key = match e.path().iter().next() {
+                Some(serde_path_to_error::Segment::Map { key }) => Some(key.clone()),
+                _ => None,
+            };
+            let path = e.path().to_string();
+            let message = e.into_inner().to_string();
+            match key {
+                Some(key) if path == key => ConfigError::at(&key, message),
+                Some(key) => ConfigError::at(&key, format!("`{path}`: {message}")),
+                None => ConfigError::new(message),
+            }
+        })
     }
 
     /// Builds a configuration from a spec's defaults plus `given` (for tests and benches that
@@ -348,6 +362,53 @@ mod tests {
         ]);
         let c: C = cfg.deserialize().unwrap();
         assert_eq!((c.alpha, c.n, c.name.as_str()), (1.0, 4, "x"));
+    }
+
+    #[test]
+    fn deserialisation_errors_name_the_key_and_the_path_inside_it() {
+        #[derive(Debug, serde::Deserialize)]
+        #[serde(rename_all = "lowercase")]
+        enum Kind {
+            Replacing,
+        }
+        #[derive(Debug, serde::Deserialize)]
+        #[allow(dead_code)]
+        struct Inner {
+            init: f64,
+        }
+        #[derive(Debug, serde::Deserialize)]
+        #[allow(dead_code)]
+        struct C {
+            trace: Kind,
+            alpha: Inner,
+        }
+        let cfg = |trace: &str, init: ConfigValue| {
+            Config::from_entries(vec![
+                ("trace".into(), ConfigValue::Str(trace.into())),
+                (
+                    "alpha".into(),
+                    ConfigValue::Block(vec![("init".into(), init)]),
+                ),
+            ])
+        };
+        let e = cfg("sometimes", ConfigValue::Real(0.3))
+            .deserialize::<C>()
+            .unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("trace"));
+        assert!(
+            e.message.contains("unknown variant `sometimes`"),
+            "{}",
+            e.message
+        );
+        let e = cfg("replacing", ConfigValue::Str("high".into()))
+            .deserialize::<C>()
+            .unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("alpha"));
+        assert!(
+            e.message.starts_with("`alpha.init`: invalid type"),
+            "{}",
+            e.message
+        );
     }
 
     #[test]
