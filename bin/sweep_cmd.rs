@@ -68,12 +68,45 @@ fn absolute(p: &Path) -> PathBuf {
     std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf())
 }
 
+/// An agent's name in the sweep: its file name without the extension.
+fn agent_name(agent: &Path) -> String {
+    agent
+        .file_stem()
+        .map_or("agent".into(), |s| s.to_string_lossy().into_owned())
+}
+
+/// Each agent's name is its runs' folder and a field of the sweep's CSV files, so two agents
+/// may not share one (their runs would be one agent's), and a name may not hold what would
+/// split a field.
+fn check_names(agents: &[PathBuf]) -> Result<(), String> {
+    let mut seen: Vec<(String, &Path)> = Vec::new();
+    for agent in agents {
+        let name = agent_name(agent);
+        if let Some(c) = name
+            .chars()
+            .find(|c| matches!(c, ',' | '"' | '\t' | '\n' | '\r'))
+        {
+            return Err(format!(
+                "error: the agent name `{name}` (from `{}`) contains {c:?}, which would split a field of aggregate.csv\n  = hint: rename the agent file",
+                agent.display()
+            ));
+        }
+        if let Some((_, first)) = seen.iter().find(|(n, _)| *n == name) {
+            return Err(format!(
+                "error: `{}` and `{}` are both named `{name}` in the sweep, so their runs would share one folder\n  = hint: give one of them another file name (copy it, e.g. `{name}-b.agent`)",
+                first.display(),
+                agent.display()
+            ));
+        }
+        seen.push((name, agent));
+    }
+    Ok(())
+}
+
 pub fn manifest(args: &SweepArgs, out: &Path) -> Vec<Entry> {
     let mut entries = Vec::new();
     for agent in &args.agents {
-        let name = agent
-            .file_stem()
-            .map_or("agent".into(), |s| s.to_string_lossy().into_owned());
+        let name = agent_name(agent);
         for run in 0..args.runs {
             entries.push(Entry {
                 index: entries.len(),
@@ -151,9 +184,7 @@ impl Manifest {
             let agent = PathBuf::from(f[1]);
             let name = match f.get(5) {
                 Some(n) if !n.is_empty() => n.to_string(),
-                _ => agent
-                    .file_stem()
-                    .map_or("agent".into(), |s| s.to_string_lossy().into_owned()),
+                _ => agent_name(&agent),
             };
             entries.push(Entry {
                 index: num(f[0], "index")? as usize,
@@ -205,6 +236,10 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
         return ExitCode::BadInput;
     }
     let out = absolute(&out);
+    if let Err(e) = check_names(&args.agents) {
+        eprintln!("{e}");
+        return ExitCode::BadInput;
+    }
     // Check every agent once before starting dozens of runs.
     for agent in &args.agents {
         let load = crate::cli::LoadArgs {

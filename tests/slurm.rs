@@ -329,6 +329,29 @@ fn a_sweep_of_the_agents_own_count_extends_to_more_episodes() {
     }
 }
 
+/// Two agents of one name would share their runs' folders: refused before anything runs.
+#[test]
+fn a_sweep_refuses_two_agents_of_one_name() {
+    let (dir, agents) = setup("same-name");
+    let other = dir.join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    let twin = other.join("maze-ql.agent");
+    std::fs::copy(&agents[0], &twin).unwrap();
+    let out = dir.join("sweep");
+    let result = skyrs()
+        .arg("sweep")
+        .arg(&agents[0])
+        .arg(&twin)
+        .args(["--runs", "1", "--episodes", "2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("are both named `maze-ql`"), "{stderr}");
+    assert!(!out.join("maze-ql").exists(), "nothing ran");
+}
+
 fn command_text(program: &str, args: &[&str]) -> String {
     match Command::new(program).args(args).output() {
         Ok(o) => format!(
