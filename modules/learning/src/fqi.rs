@@ -214,10 +214,41 @@ pub struct FqiModule {
     obs: Observed,
 }
 
+/// A stored state's features as one string of their f64 bits, 16 hex digits each. A
+/// checkpoint holds thousands of states of hundreds of features; as JSON numbers, one value
+/// each, writing the checkpoint of the ten best 75 s walking episodes took ≈ 0.6 s at every
+/// episode boundary, as one string per state a small fraction of that (docs/performance.md).
+fn bits_to_hex(xs: &[f64]) -> String {
+    const DIGITS: &[u8; 16] = b"0123456789abcdef";
+    let mut out = String::with_capacity(16 * xs.len());
+    for x in xs {
+        let bits = x.to_bits();
+        for shift in (0..16).rev() {
+            out.push(DIGITS[((bits >> (4 * shift)) & 0xf) as usize] as char);
+        }
+    }
+    out
+}
+
+/// The inverse of [`bits_to_hex`]; `None` for a string that is not one.
+fn hex_to_bits(hex: &str) -> Option<Vec<f64>> {
+    // Hex digits only: `from_str_radix` alone would also take a sign.
+    if !hex.bytes().all(|b| b.is_ascii_hexdigit()) || hex.len() % 16 != 0 {
+        return None;
+    }
+    (0..hex.len() / 16)
+        .map(|i| {
+            u64::from_str_radix(&hex[16 * i..16 * i + 16], 16)
+                .ok()
+                .map(f64::from_bits)
+        })
+        .collect()
+}
+
 fn episode_to_json(e: &Episode) -> serde_json::Value {
     serde_json::json!({
         "ret": e.ret,
-        "states": e.states.iter().map(|s| serde_json::json!({ "x": s.x, "sel": s.sel })).collect::<Vec<_>>(),
+        "states": e.states.iter().map(|s| serde_json::json!({ "x_bits": bits_to_hex(&s.x), "sel": s.sel })).collect::<Vec<_>>(),
         "samples": e.samples.iter().map(|s| serde_json::json!({
             "x": s.x, "space": s.u.space, "index": s.u.index, "params": s.u.params, "reward": s.reward, "next": s.next,
         })).collect::<Vec<_>>(),
@@ -225,9 +256,15 @@ fn episode_to_json(e: &Episode) -> serde_json::Value {
 }
 
 fn episode_from_json(v: &serde_json::Value) -> Result<Episode, serde_json::Error> {
+    use serde::Deserialize;
+    use serde::de::Error;
+    /// `x_bits` as written since session 4; `x`, a list of numbers, in older checkpoints.
     #[derive(serde::Deserialize)]
     struct S {
-        x: Vec<f64>,
+        #[serde(default)]
+        x: Option<Vec<f64>>,
+        #[serde(default)]
+        x_bits: Option<String>,
         sel: Option<Vec<i64>>,
     }
     #[derive(serde::Deserialize)]
@@ -239,14 +276,24 @@ fn episode_from_json(v: &serde_json::Value) -> Result<Episode, serde_json::Error
         reward: f64,
         next: Option<usize>,
     }
-    let states: Vec<S> = serde_json::from_value(v["states"].clone())?;
-    let samples: Vec<T> = serde_json::from_value(v["samples"].clone())?;
+    // Read from borrowed values: a clone of the stored episodes would double the work.
+    let states = Vec::<S>::deserialize(&v["states"])?;
+    let samples = Vec::<T>::deserialize(&v["samples"])?;
+    let states = states
+        .into_iter()
+        .map(|s| {
+            let x = match (s.x_bits, s.x) {
+                (Some(hex), _) => hex_to_bits(&hex)
+                    .ok_or_else(|| serde_json::Error::custom("`x_bits` is not hex f64 bits"))?,
+                (None, Some(x)) => x,
+                (None, None) => return Err(serde_json::Error::missing_field("x_bits")),
+            };
+            Ok(StoredState { x, sel: s.sel })
+        })
+        .collect::<Result<Vec<_>, serde_json::Error>>()?;
     Ok(Episode {
-        ret: serde_json::from_value(v["ret"].clone())?,
-        states: states
-            .into_iter()
-            .map(|s| StoredState { x: s.x, sel: s.sel })
-            .collect(),
+        ret: f64::deserialize(&v["ret"])?,
+        states,
         samples: samples
             .into_iter()
             .map(|t| Sample {
@@ -469,6 +516,40 @@ mod tests {
             }],
         };
         assert_eq!(episode_from_json(&episode_to_json(&ep)).unwrap(), ep);
+        // Checkpoints written before the features were stored as bits still load.
+        let mut old = episode_to_json(&ep);
+        for (s, state) in old["states"]
+            .as_array_mut()
+            .unwrap()
+            .iter_mut()
+            .zip(&ep.states)
+        {
+            let obj = s.as_object_mut().unwrap();
+            obj.remove("x_bits");
+            obj.insert("x".into(), serde_json::json!(state.x));
+        }
+        assert_eq!(episode_from_json(&old).unwrap(), ep);
+    }
+
+    #[test]
+    fn features_round_trip_bit_for_bit_as_hex() {
+        let xs = [0.1 + 0.2, -0.0, 5e-324, f64::MAX, -1.0 / 3.0, f64::INFINITY];
+        let hex = bits_to_hex(&xs);
+        assert_eq!(&hex[..16], "3fd3333333333334", "0.1 + 0.2");
+        assert_eq!(&hex[16..32], "8000000000000000", "-0");
+        let back = hex_to_bits(&hex).unwrap();
+        assert!(
+            back.iter()
+                .zip(&xs)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+        let nan = hex_to_bits(&bits_to_hex(&[f64::NAN])).unwrap();
+        assert_eq!(nan[0].to_bits(), f64::NAN.to_bits());
+        assert!(hex_to_bits("3fd333333333333").is_none(), "15 digits");
+        assert!(hex_to_bits("3fd333333333333g").is_none(), "not hex");
+        assert!(hex_to_bits("é3fd33333333333").is_none(), "not ASCII");
+        assert!(hex_to_bits("+fd3333333333334").is_none(), "a sign");
+        assert_eq!(hex_to_bits(""), Some(vec![]));
     }
 
     /// The module assembles four-tuples from the task protocol and iterates every `interval`.

@@ -41,24 +41,35 @@ impl Checkpoint {
     }
 
     pub fn to_json(&self) -> String {
-        let doc = serde_json::json!({
-            "format": CHECKPOINT_FORMAT,
-            "version": CHECKPOINT_VERSION,
-            "skyrs_version": env!("CARGO_PKG_VERSION"),
-            "episode": self.episode,
-            "modules": self.modules,
-        });
+        // Serialised from borrowed fields, not a `json!` document, which would first copy every
+        // module's state (tens of MB for fitted Q iteration's stored episodes). The fields are
+        // in the sorted order `json!` wrote them in, so the bytes are the same.
+        #[derive(serde::Serialize)]
+        struct Doc<'a> {
+            episode: u64,
+            format: &'a str,
+            modules: &'a BTreeMap<String, serde_json::Value>,
+            skyrs_version: &'a str,
+            version: u64,
+        }
+        let doc = Doc {
+            episode: self.episode,
+            format: CHECKPOINT_FORMAT,
+            modules: &self.modules,
+            skyrs_version: env!("CARGO_PKG_VERSION"),
+            version: CHECKPOINT_VERSION,
+        };
         serde_json::to_string(&doc).expect("JSON values serialise") + "\n"
     }
 
     pub fn from_json(text: &str) -> Result<Self, String> {
-        let doc = parse_versioned(text, CHECKPOINT_FORMAT, CHECKPOINT_VERSION)?;
+        let mut doc = parse_versioned(text, CHECKPOINT_FORMAT, CHECKPOINT_VERSION)?;
         let episode = doc["episode"]
             .as_u64()
             .ok_or("the checkpoint has no `episode` number")?;
         Ok(Self {
             episode,
-            modules: modules_of(&doc)?,
+            modules: take_modules(&mut doc)?,
         })
     }
 
@@ -106,18 +117,25 @@ impl Params {
     }
 
     pub fn to_json(&self) -> String {
-        let doc = serde_json::json!({
-            "format": PARAMS_FORMAT,
-            "version": PARAMS_VERSION,
-            "modules": self.modules,
-        });
+        // As `Checkpoint::to_json`: borrowed, in `json!`'s sorted key order.
+        #[derive(serde::Serialize)]
+        struct Doc<'a> {
+            format: &'a str,
+            modules: &'a BTreeMap<String, serde_json::Value>,
+            version: u64,
+        }
+        let doc = Doc {
+            format: PARAMS_FORMAT,
+            modules: &self.modules,
+            version: PARAMS_VERSION,
+        };
         serde_json::to_string(&doc).expect("JSON values serialise") + "\n"
     }
 
     pub fn from_json(text: &str) -> Result<Self, String> {
-        let doc = parse_versioned(text, PARAMS_FORMAT, PARAMS_VERSION)?;
+        let mut doc = parse_versioned(text, PARAMS_FORMAT, PARAMS_VERSION)?;
         Ok(Self {
-            modules: modules_of(&doc)?,
+            modules: take_modules(&mut doc)?,
         })
     }
 
@@ -182,11 +200,14 @@ fn parse_versioned(text: &str, format: &str, version: u64) -> Result<serde_json:
     }
 }
 
-fn modules_of(doc: &serde_json::Value) -> Result<BTreeMap<String, serde_json::Value>, String> {
-    let obj = doc["modules"]
-        .as_object()
-        .ok_or("the file has no `modules` object")?;
-    Ok(obj.iter().map(|(k, v)| (k.clone(), v.clone())).collect())
+/// The `modules` object of a parsed file, moved out of it (not copied).
+fn take_modules(
+    doc: &mut serde_json::Value,
+) -> Result<BTreeMap<String, serde_json::Value>, String> {
+    match doc.as_object_mut().and_then(|o| o.remove("modules")) {
+        Some(serde_json::Value::Object(obj)) => Ok(obj.into_iter().collect()),
+        _ => Err("the file has no `modules` object".into()),
+    }
 }
 
 #[cfg(test)]
