@@ -233,7 +233,7 @@ fn bits_to_hex(xs: &[f64]) -> String {
 /// The inverse of [`bits_to_hex`]; `None` for a string that is not one.
 fn hex_to_bits(hex: &str) -> Option<Vec<f64>> {
     // Hex digits only: `from_str_radix` alone would also take a sign.
-    if !hex.bytes().all(|b| b.is_ascii_hexdigit()) || hex.len() % 16 != 0 {
+    if !hex.bytes().all(|b| b.is_ascii_hexdigit()) || !hex.len().is_multiple_of(16) {
         return None;
     }
     (0..hex.len() / 16)
