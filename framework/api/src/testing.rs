@@ -1,9 +1,29 @@
 //! A `Context` for unit-testing a module alone: it records emitted events and published
-//! values, serves inputs the test sets, and answers function calls with a closure.
+//! values, serves inputs the test sets, and answers function calls with a closure; and
+//! [`build_with_defaults`], a module instance without a script.
 
-use crate::module::{Context, ModuleError, RunInfo};
+use crate::config::{Config, ConfigValue};
+use crate::module::{BuildArgs, Context, Factory, Module, ModuleError, ModuleSpec, RunInfo};
 use crate::value::Value;
 use std::collections::HashMap;
+
+/// Builds instance `name` with the configuration of `spec`'s defaults plus `given`, seed 1 and
+/// no script folder. Panics if the factory refuses it (a test's own mistake).
+pub fn build_with_defaults(
+    spec: &ModuleSpec,
+    factory: Factory,
+    name: &str,
+    given: &[(&str, ConfigValue)],
+) -> Box<dyn Module> {
+    let config = Config::with_defaults(&spec.config, given);
+    let args = BuildArgs {
+        name,
+        config: &config,
+        seed: 1,
+        base_dir: None,
+    };
+    factory(&args).unwrap_or_else(|e| panic!("building `{name}`: {e:?}"))
+}
 
 type CallHandler = Box<dyn FnMut(usize, &Value) -> Result<Value, ModuleError>>;
 

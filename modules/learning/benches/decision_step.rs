@@ -9,7 +9,7 @@
 //!     cargo bench -p skyrs-learning --bench decision_step
 
 use skyrs_api::testing::TestContext;
-use skyrs_api::{Action, BuildArgs, Config, ConfigValue, Value, rng_from_seed};
+use skyrs_api::{Action, ConfigValue, Value, rng_from_seed};
 use skyrs_learning::fa::FaRef;
 use skyrs_learning::lfa::LinearFa;
 use skyrs_learning::qlambda::{self, PengQ, TraceKind};
@@ -118,14 +118,12 @@ fn bench_algorithm(net: &Ngnet, xs: &[(Vec<f64>, Vec<i64>)]) -> f64 {
 fn bench_module(net: &Ngnet, xs: &[(Vec<f64>, Vec<i64>)]) -> f64 {
     let fa = paper_fa(net.len());
     let spec = qlambda::spec();
-    let config = Config::with_defaults(&spec.config, &[("lambda", ConfigValue::Real(0.9))]);
-    let args = BuildArgs {
-        name: "learner",
-        config: &config,
-        seed: 1,
-        base_dir: None,
-    };
-    let mut m = qlambda::build(&args).unwrap();
+    let mut m = skyrs_api::testing::build_with_defaults(
+        &spec,
+        qlambda::build,
+        "learner",
+        &[("lambda", ConfigValue::Real(0.9))],
+    );
     let (features, fa_port, selectable) = (
         spec.port_index("features").unwrap(),
         spec.port_index("fa").unwrap(),

@@ -555,17 +555,14 @@ mod tests {
     /// The module assembles four-tuples from the task protocol and iterates every `interval`.
     #[test]
     fn module_records_four_tuples_by_the_task_protocol() {
-        use skyrs_api::{Config, ConfigValue};
+        use skyrs_api::ConfigValue;
         let fa = FaRef::new(LinearFa::new(1, 2, 0.0));
-        let spec = spec();
-        let config = Config::with_defaults(&spec.config, &[("interval", ConfigValue::Int(2))]);
-        let args = BuildArgs {
-            name: "fqi",
-            config: &config,
-            seed: 1,
-            base_dir: None,
-        };
-        let mut m = build(&args).unwrap();
+        let mut m = skyrs_api::testing::build_with_defaults(
+            &spec(),
+            build,
+            "fqi",
+            &[("interval", ConfigValue::Int(2))],
+        );
         let handle = fa.clone();
         let mut ctx = skyrs_api::testing::TestContext::new().on_call(move |port, arg| match port {
             FA => Ok(handle.to_value()),

@@ -433,21 +433,15 @@ mod tests {
     /// before the learner hears of its end).
     #[test]
     fn the_schedules_follow_the_episode_that_started() {
-        let spec = spec();
-        let config = skyrs_api::Config::with_defaults(
-            &spec.config,
+        let mut m = skyrs_api::testing::build_with_defaults(
+            &spec(),
+            build,
+            "hrl",
             &[
                 ("lambda", skyrs_api::ConfigValue::Real(0.0)),
                 ("gamma", skyrs_api::ConfigValue::Real(0.5)),
             ],
         );
-        let args = BuildArgs {
-            name: "hrl",
-            config: &config,
-            seed: 1,
-            base_dir: None,
-        };
-        let mut m = build(&args).unwrap();
         // The test context reports every port connected: a higher module over all eight
         // lower modules, each one a single action on one feature.
         let higher = FaRef::new(LinearFa::new(1, MAX_LOWERS, 0.0));

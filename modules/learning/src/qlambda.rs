@@ -614,21 +614,15 @@ mod tests {
 
     /// Drives the module through the task protocol with a TestContext.
     fn module_with(fa: FaRef, greedy: bool) -> (Box<dyn Module>, skyrs_api::testing::TestContext) {
-        let spec = spec();
-        let config = skyrs_api::Config::with_defaults(
-            &spec.config,
+        let mut m = skyrs_api::testing::build_with_defaults(
+            &spec(),
+            build,
+            "learner",
             &[
                 ("lambda", ConfigValue::Real(0.0)),
                 ("gamma", ConfigValue::Real(0.5)),
             ],
         );
-        let args = BuildArgs {
-            name: "learner",
-            config: &config,
-            seed: 1,
-            base_dir: None,
-        };
-        let mut m = build(&args).unwrap();
         let handle = fa.clone();
         let mut ctx = skyrs_api::testing::TestContext::new().on_call(move |port, arg| match port {
             FA => Ok(handle.to_value()),
