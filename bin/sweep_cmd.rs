@@ -227,6 +227,11 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
         eprintln!("error: --partition, --max-parallel, --time and --dry-run need --backend slurm");
         return ExitCode::BadInput;
     }
+    // Before the output folder is made: a refused sweep leaves nothing behind.
+    if let Err(e) = check_names(&args.agents) {
+        eprintln!("{e}");
+        return ExitCode::BadInput;
+    }
     let out = args
         .out
         .clone()
@@ -236,10 +241,6 @@ pub fn sweep(args: &SweepArgs) -> ExitCode {
         return ExitCode::BadInput;
     }
     let out = absolute(&out);
-    if let Err(e) = check_names(&args.agents) {
-        eprintln!("{e}");
-        return ExitCode::BadInput;
-    }
     // Check every agent once before starting dozens of runs.
     for agent in &args.agents {
         let load = crate::cli::LoadArgs {
@@ -608,8 +609,11 @@ pub enum Ran {
 pub fn run_entry(entry: &Entry, settings: &RunSettings) -> Result<Ran, String> {
     let done_marker = entry.dir.join("done");
     let checkpoint = entry.dir.join("checkpoint.json");
-    // A run started without `--episodes` ran its agent's own count: the episodes it logged.
-    let recorded = run_cmd::recorded_episodes(&entry.dir).or_else(|| logged_episodes(&entry.dir));
+    // Only a sweep that asks for a count compares it with the run's. A run started without
+    // `--episodes` ran its agent's own count: the episodes it logged.
+    let recorded = settings.episodes.and_then(|_| {
+        run_cmd::recorded_episodes(&entry.dir).or_else(|| logged_episodes(&entry.dir))
+    });
     let extend_to = match (settings.episodes, recorded) {
         (Some(wanted), Some(had)) if wanted > had && checkpoint.exists() => Some(wanted),
         _ => None,

@@ -90,7 +90,16 @@ impl Gradient {
     }
 
     /// Records `range` as touched (the FA fills `values` itself); `accumulating`: see the type.
+    /// A block that continues the last one under the same rule extends it, so an FA may touch
+    /// its parts one by one and the learners still walk as few ranges as there are rules.
     pub fn touch(&mut self, range: Range<usize>, accumulating: bool) {
+        if let (Some(last), Some(&rule)) = (self.ranges.last_mut(), self.accumulating.last())
+            && rule == accumulating
+            && last.end == range.start
+        {
+            last.end = range.end;
+            return;
+        }
         self.ranges.push(range);
         self.accumulating.push(accumulating);
     }
@@ -234,5 +243,25 @@ impl skyrs_api::Module for FaModule {
 
     fn load_state(&mut self, state: &serde_json::Value) -> Result<(), ModuleError> {
         self.load_params(state)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Gradient;
+
+    #[test]
+    fn adjacent_blocks_of_one_rule_make_one_range() {
+        let mut g = Gradient::new(10);
+        g.touch(0..3, false);
+        g.touch(3..4, false);
+        g.touch(4..5, true);
+        g.touch(5..6, true);
+        g.touch(6..8, false);
+        g.touch(9..10, false);
+        assert_eq!(g.ranges, vec![0..4, 4..6, 6..8, 9..10]);
+        assert_eq!(g.accumulating, vec![false, true, false, false]);
+        g.reset(10);
+        assert!(g.ranges.is_empty() && g.accumulating.is_empty());
     }
 }
