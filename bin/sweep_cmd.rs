@@ -686,20 +686,41 @@ fn logged_episodes(dir: &Path) -> Option<u64> {
 }
 
 /// `aggregate.csv` and `summary.csv` from the finished runs.
+///
+/// Runs need not log the same columns (agents of different tasks, or runs made by builds that
+/// logged different columns): `aggregate.csv` has every column any run logged, in the order
+/// first seen, and a run's row leaves the columns it did not log empty.
 pub fn aggregate(entries: &[Entry], out: &Path) -> Result<(), String> {
-    let mut all = String::new();
-    let mut header_done = false;
-    let mut per_agent: Vec<(String, Vec<Vec<f64>>)> = Vec::new();
-    for e in entries {
-        let Ok(table) = EpisodeTable::read(&e.dir.join("episodes.csv")) else {
-            continue;
-        };
-        if !header_done {
-            let _ = writeln!(all, "agent,run,seed,{}", table.columns.join(","));
-            header_done = true;
+    let tables: Vec<(&Entry, EpisodeTable)> = entries
+        .iter()
+        .filter_map(|e| Some((e, EpisodeTable::read(&e.dir.join("episodes.csv")).ok()?)))
+        .collect();
+    let mut columns: Vec<&str> = Vec::new();
+    for (_, table) in &tables {
+        for c in &table.columns {
+            if !columns.contains(&c.as_str()) {
+                columns.push(c);
+            }
         }
+    }
+    let mut all = String::new();
+    if !tables.is_empty() {
+        let _ = writeln!(all, "agent,run,seed,{}", columns.join(","));
+    }
+    let mut per_agent: Vec<(String, Vec<Vec<f64>>)> = Vec::new();
+    for (e, table) in &tables {
+        let at: Vec<Option<usize>> = columns
+            .iter()
+            .map(|c| table.columns.iter().position(|t| t == c))
+            .collect();
         for row in &table.rows {
-            let fields: Vec<String> = row.iter().map(|v| v.to_string()).collect();
+            let fields: Vec<String> = at
+                .iter()
+                .map(|i| {
+                    i.and_then(|i| row.get(i))
+                        .map_or(String::new(), f64::to_string)
+                })
+                .collect();
             let _ = writeln!(all, "{},{},{},{}", e.name, e.run, e.seed, fields.join(","));
         }
         let returns = table.column("return").unwrap_or_default();
@@ -753,6 +774,39 @@ mod tests {
         assert!(
             Manifest::parse("index\tagent\trun\tseed\tdir\n").is_err(),
             "the header line is required"
+        );
+    }
+
+    #[test]
+    fn aggregate_aligns_runs_that_logged_different_columns() {
+        let out = std::env::temp_dir().join(format!("skyrs-aggregate-{}", std::process::id()));
+        let run = |name: &str, csv: &str| {
+            let dir = out.join(name);
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::write(dir.join("episodes.csv"), csv).unwrap();
+            Entry {
+                index: 0,
+                agent: PathBuf::from(format!("/agents/{name}.agent")),
+                name: name.into(),
+                run: 0,
+                seed: 1,
+                dir,
+            }
+        };
+        let entries = [
+            run("old", "episode,return,fell,time\n0,-1.5,1,4\n"),
+            run("new", "episode,return,fell,blowup,time\n0,2,0,0,75\n"),
+            run("maze", "episode,return,steps\n0,0.5,17\n"),
+        ];
+        aggregate(&entries, &out).unwrap();
+        let text = std::fs::read_to_string(out.join("aggregate.csv")).unwrap();
+        std::fs::remove_dir_all(&out).unwrap();
+        assert_eq!(
+            text,
+            "agent,run,seed,episode,return,fell,time,blowup,steps\n\
+             old,0,1,0,-1.5,1,4,,\n\
+             new,0,1,0,2,0,75,0,\n\
+             maze,0,1,0,0.5,,,,17\n"
         );
     }
 
