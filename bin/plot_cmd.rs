@@ -7,8 +7,10 @@
 //!   MANUAL line: the best return of the runs of an agent named `manual` in the sweep (the
 //!   paper plots the best of 30 keyboard trials), or of `--manual DIR`. Figures 5 and 6 (CoM
 //!   trajectory, snapshots) of the best learned episode are copied from the run directory that
-//!   holds them, if the agent recorded them. `report.md`: the per-agent table of
-//!   docs/results.md (window means, best episode, falls, first episode above MANUAL).
+//!   holds them, if the agent recorded them. `report.md`: the tables docs/results.md quotes —
+//!   per agent the window means, best episode, falls, the first episodes whose mean is above 0,
+//!   half of MANUAL and MANUAL, and each run's first five falls-free episodes in a row; per
+//!   run the mean of its last ten episodes and how many distinct returns they had.
 
 use crate::chart::{Chart, Series};
 use crate::report;

@@ -6,7 +6,13 @@ use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
 /// The episodes (1-based, inclusive) of each window the table averages over.
-const WINDOWS: [(usize, usize); 3] = [(1, 10), (41, 50), (91, 100)];
+const WINDOWS: [(usize, usize); 5] = [(1, 10), (11, 20), (21, 30), (41, 50), (91, 100)];
+
+/// How many falls-free episodes in a row count as "walks" in the table's last column.
+const WALKING_STREAK: usize = 5;
+
+/// How many of a run's last episodes the table of run endings averages over.
+const ENDING: usize = 10;
 
 /// One agent's finished runs.
 struct AgentRuns {
@@ -15,6 +21,22 @@ struct AgentRuns {
 }
 
 impl AgentRuns {
+    /// The first episode (1-based) of each run's first `WALKING_STREAK` episodes in a row
+    /// without a fall; `None` for a run that never had them (or logs no `fell`).
+    fn first_streaks(&self) -> Vec<Option<usize>> {
+        self.runs
+            .iter()
+            .map(|t| {
+                let fell = t.column("fell")?;
+                let mut streak = 0;
+                fell.iter().enumerate().find_map(|(e, &f)| {
+                    streak = if f > 0.5 { 0 } else { streak + 1 };
+                    (streak == WALKING_STREAK).then(|| e + 2 - WALKING_STREAK)
+                })
+            })
+            .collect()
+    }
+
     fn returns(&self) -> Vec<Vec<f64>> {
         self.runs
             .iter()
@@ -91,14 +113,19 @@ pub fn sweep_report(dir: &Path, manual: Option<f64>) -> String {
         rule.push_str("---|");
     }
     header.push_str(
-        " best episode: return (distance) | episodes ending in a fall | first episode whose mean return > MANUAL |",
+        " best episode: return (distance) | episodes ending in a fall | first episode whose mean return > 0 | > MANUAL / 2 | > MANUAL |",
     );
-    rule.push_str("---|---|---|");
+    let _ = write!(
+        header,
+        " per run: first of {WALKING_STREAK} episodes in a row without a fall |"
+    );
+    rule.push_str("---|---|---|---|---|---|");
     let _ = writeln!(out, "{header}\n{rule}");
-    for agent in agents(dir) {
-        if agent.name == "manual" {
-            continue;
-        }
+    let agents: Vec<AgentRuns> = agents(dir)
+        .into_iter()
+        .filter(|a| a.name != "manual")
+        .collect();
+    for agent in &agents {
         let returns = agent.returns();
         let lengths: Vec<usize> = returns.iter().map(Vec::len).collect();
         let (shortest, longest) = (
@@ -147,13 +174,71 @@ pub fn sweep_report(dir: &Path, manual: Option<f64>) -> String {
         } else {
             "–".into()
         };
-        let first_above = manual.map_or("–".into(), |m| {
-            (0..longest)
-                .find(|&e| AgentRuns::mean_at(&returns, e).is_some_and(|v| v > m))
-                .map_or(format!("never (in {longest})"), |e| format!("{}", e + 1))
-        });
-        let _ = writeln!(row, " {best} | {fell} | {first_above} |");
+        let first_above = |threshold: Option<f64>| {
+            threshold.map_or("–".into(), |m| {
+                (0..longest)
+                    .find(|&e| AgentRuns::mean_at(&returns, e).is_some_and(|v| v > m))
+                    .map_or(format!("never (in {longest})"), |e| format!("{}", e + 1))
+            })
+        };
+        let streaks: Vec<String> = agent
+            .first_streaks()
+            .iter()
+            .map(|s| s.map_or("never".into(), |e| e.to_string()))
+            .collect();
+        let _ = writeln!(
+            row,
+            " {best} | {fell} | {} | {} | {} | {} |",
+            first_above(Some(0.0)),
+            first_above(manual.map(|m| m / 2.0)),
+            first_above(manual),
+            streaks.join(", ")
+        );
         out.push_str(&row);
+    }
+    out.push_str(&run_endings(&agents));
+    out
+}
+
+/// Per agent and run: the mean return over the run's last `ENDING` episodes and how many
+/// distinct returns they had (1: the run repeats one episode).
+fn run_endings(agents: &[AgentRuns]) -> String {
+    let most_runs = agents.iter().map(|a| a.runs.len()).max().unwrap_or(0);
+    let mut out = format!(
+        "\nWhere each run ends: mean return over its last {ENDING} episodes (in brackets, how many \
+         distinct returns they had)\n\n| agent | last episodes |"
+    );
+    for r in 0..most_runs {
+        let _ = write!(out, " run {r} |");
+    }
+    let _ = writeln!(out, "\n|---|---|{}", "---|".repeat(most_runs));
+    for agent in agents {
+        let returns = agent.returns();
+        let lengths: Vec<usize> = returns.iter().map(Vec::len).collect();
+        let (shortest, longest) = (
+            lengths.iter().copied().min().unwrap_or(0),
+            lengths.iter().copied().max().unwrap_or(0),
+        );
+        let span = if shortest == longest {
+            format!("{}–{longest}", longest.saturating_sub(ENDING) + 1)
+        } else {
+            format!("the last {ENDING} of {shortest}–{longest}")
+        };
+        let _ = write!(out, "| {} | {span} |", agent.name);
+        for r in &returns {
+            let last = &r[r.len().saturating_sub(ENDING)..];
+            if last.is_empty() {
+                out.push_str(" – |");
+                continue;
+            }
+            let mean = last.iter().sum::<f64>() / last.len() as f64;
+            let mut distinct: Vec<u64> = last.iter().map(|v| v.to_bits()).collect();
+            distinct.sort_unstable();
+            distinct.dedup();
+            let _ = write!(out, " {mean:.1} ({}) |", distinct.len());
+        }
+        out.push_str(&" – |".repeat(most_runs - returns.len()));
+        out.push('\n');
     }
     out
 }
@@ -188,10 +273,20 @@ mod tests {
         let report = sweep_report(&dir, Some(75.0));
         let row = report.lines().find(|l| l.starts_with("| m |")).unwrap();
         // Episodes 1–10: mean of 0..90 step 10 is 45, plus 20 for run 1: (45 + 65) / 2 = 55.
-        // Best: 130 in run 1 (distance 0). Mean per episode is 10·e + 10 > 75 first at e = 7
-        // (80), i.e. episode 8.
+        // Episodes 11–12: (100 + 110 + 120 + 130) / 4 = 115. Best: 130 in run 1 (distance 0).
+        // Mean per episode is 10·e + 10: > 0 first at e = 0 (episode 1), > 37.5 at e = 3
+        // (40, episode 4), > 75 at e = 7 (80, episode 8). Run 0's first five falls-free
+        // episodes in a row start at episode 3, run 1's at episode 1.
         assert_eq!(
-            row, "| m | 2 × 12 | 55.0 | – | – | 130.0 (0.00 m) | 2/24 | 8 |",
+            row,
+            "| m | 2 × 12 | 55.0 | 115.0 | – | – | – | 130.0 (0.00 m) | 2/24 | 1 | 4 | 8 | 3, 1 |",
+            "{report}"
+        );
+        // The last 10 episodes (3–12): run 0 returns 20..110, mean 65, all distinct; run 1 85.
+        let ending = report.lines().find(|l| l.starts_with("| m | 3–12 |"));
+        assert_eq!(
+            ending,
+            Some("| m | 3–12 | 65.0 (10) | 85.0 (10) |"),
             "{report}"
         );
         assert!(!report.contains("| manual |"));
