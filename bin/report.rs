@@ -44,6 +44,15 @@ impl AgentRuns {
             .collect()
     }
 
+    /// The fewest and the most episodes any run has (0, 0 without runs).
+    fn run_lengths(returns: &[Vec<f64>]) -> (usize, usize) {
+        let lengths = returns.iter().map(Vec::len);
+        (
+            lengths.clone().min().unwrap_or(0),
+            lengths.max().unwrap_or(0),
+        )
+    }
+
     /// Mean over runs of episode `e` (0-based), over the runs that have it.
     fn mean_at(returns: &[Vec<f64>], e: usize) -> Option<f64> {
         let xs: Vec<f64> = returns.iter().filter_map(|r| r.get(e).copied()).collect();
@@ -127,11 +136,7 @@ pub fn sweep_report(dir: &Path, manual: Option<f64>) -> String {
         .collect();
     for agent in &agents {
         let returns = agent.returns();
-        let lengths: Vec<usize> = returns.iter().map(Vec::len).collect();
-        let (shortest, longest) = (
-            lengths.iter().copied().min().unwrap_or(0),
-            lengths.iter().copied().max().unwrap_or(0),
-        );
+        let (shortest, longest) = AgentRuns::run_lengths(&returns);
         let episodes = if shortest == longest {
             format!("{longest}")
         } else {
@@ -214,11 +219,7 @@ fn run_endings(agents: &[AgentRuns]) -> String {
     let _ = writeln!(out, "\n|---|---|{}", "---|".repeat(most_runs));
     for agent in agents {
         let returns = agent.returns();
-        let lengths: Vec<usize> = returns.iter().map(Vec::len).collect();
-        let (shortest, longest) = (
-            lengths.iter().copied().min().unwrap_or(0),
-            lengths.iter().copied().max().unwrap_or(0),
-        );
+        let (shortest, longest) = AgentRuns::run_lengths(&returns);
         let span = if shortest == longest {
             format!("{}–{longest}", longest.saturating_sub(ENDING) + 1)
         } else {
