@@ -4,8 +4,11 @@
 
 #[path = "support/agent_fuzz.rs"]
 mod agent_fuzz;
+#[path = "support/refused.rs"]
+mod refused;
 
 use agent_fuzz::{Mutator, Verdict, check_agent_text};
+use refused::refused;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -192,12 +195,7 @@ fn a_finished_maze_run_extended_matches_a_straight_run() {
 
     // A count the checkpoint is already past is refused, and changes nothing.
     let before = read(&dir, "episodes.csv");
-    let out = skyrs()
-        .args(["run", "--resume", d, "--episodes", "100", "--quiet"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = refused(skyrs().args(["run", "--resume", d, "--episodes", "100", "--quiet"]));
     assert!(
         stderr.contains("--episodes 100") && stderr.contains("after 119 episode(s)"),
         "{stderr}"
@@ -360,15 +358,13 @@ fn load_rejects_a_file_of_the_wrong_format() {
         r#"{"format":"skyrs-params","version":99,"modules":{}}"#,
     )
     .unwrap();
-    let out = skyrs()
-        .args(["run", MAZE, "--quiet", "--load"])
-        .arg(&bad)
-        .arg("--out")
-        .arg(dir.join("run"))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let stderr = refused(
+        skyrs()
+            .args(["run", MAZE, "--quiet", "--load"])
+            .arg(&bad)
+            .arg("--out")
+            .arg(dir.join("run")),
+    );
     assert!(stderr.contains("version 99"), "{stderr}");
 }
 
@@ -410,13 +406,7 @@ fn injected_nan_stops_with_the_module_and_episode_named() {
 #[test]
 fn resume_without_a_checkpoint_is_refused_plainly() {
     let dir = scratch("no-checkpoint");
-    let out = skyrs()
-        .args(["run", "--resume"])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let stderr = refused(skyrs().args(["run", "--resume"]).arg(&dir));
     assert!(stderr.contains("run.json"), "{stderr}");
 }
 

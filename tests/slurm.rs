@@ -9,6 +9,10 @@
 //! Every comparison is byte for byte with the local backend's aggregate.csv and summary.csv for
 //! the same 2-agent × 2-run maze sweep (also the one for a sweep extended to more episodes).
 
+#[path = "support/refused.rs"]
+mod refused;
+
+use refused::refused;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -204,14 +208,13 @@ fn index_tasks_then_collect_match_the_local_backend() {
         "--collect draws the figures"
     );
     // A bad index is refused.
-    let bad = skyrs()
-        .arg("sweep")
-        .arg("--manifest")
-        .arg(&manifest)
-        .args(["--index", "4"])
-        .output()
-        .unwrap();
-    assert_eq!(bad.status.code(), Some(2));
+    refused(
+        skyrs()
+            .arg("sweep")
+            .arg("--manifest")
+            .arg(&manifest)
+            .args(["--index", "4"]),
+    );
 }
 
 /// A failed run is reported as failed, and `--collect` fails.
@@ -338,16 +341,14 @@ fn a_sweep_refuses_two_agents_of_one_name() {
     let twin = other.join("maze-ql.agent");
     std::fs::copy(&agents[0], &twin).unwrap();
     let out = dir.join("sweep");
-    let result = skyrs()
-        .arg("sweep")
-        .arg(&agents[0])
-        .arg(&twin)
-        .args(["--runs", "1", "--episodes", "2", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&result.stderr);
-    assert_eq!(result.status.code(), Some(2), "{stderr}");
+    let stderr = refused(
+        skyrs()
+            .arg("sweep")
+            .arg(&agents[0])
+            .arg(&twin)
+            .args(["--runs", "1", "--episodes", "2", "--out"])
+            .arg(&out),
+    );
     assert!(stderr.contains("are both named `maze-ql`"), "{stderr}");
     assert!(!out.join("maze-ql").exists(), "nothing ran");
 }

@@ -382,32 +382,27 @@ mod tests {
             trace: Kind,
             alpha: Inner,
         }
-        let cfg = |trace: &str, init: ConfigValue| {
-            Config::from_entries(vec![
+        // The key the error names, and its message.
+        let error = |trace: &str, init: ConfigValue| {
+            let e = Config::from_entries(vec![
                 ("trace".into(), ConfigValue::Str(trace.into())),
                 (
                     "alpha".into(),
                     ConfigValue::Block(vec![("init".into(), init)]),
                 ),
             ])
+            .deserialize::<C>()
+            .unwrap_err();
+            (e.key, e.message)
         };
-        let e = cfg("sometimes", ConfigValue::Real(0.3))
-            .deserialize::<C>()
-            .unwrap_err();
-        assert_eq!(e.key.as_deref(), Some("trace"));
+        let (key, message) = error("sometimes", ConfigValue::Real(0.3));
+        assert_eq!(key.as_deref(), Some("trace"));
+        assert!(message.contains("unknown variant `sometimes`"), "{message}");
+        let (key, message) = error("replacing", ConfigValue::Str("high".into()));
+        assert_eq!(key.as_deref(), Some("alpha"));
         assert!(
-            e.message.contains("unknown variant `sometimes`"),
-            "{}",
-            e.message
-        );
-        let e = cfg("replacing", ConfigValue::Str("high".into()))
-            .deserialize::<C>()
-            .unwrap_err();
-        assert_eq!(e.key.as_deref(), Some("alpha"));
-        assert!(
-            e.message.starts_with("`alpha.init`: invalid type"),
-            "{}",
-            e.message
+            message.starts_with("`alpha.init`: invalid type"),
+            "{message}"
         );
     }
 
