@@ -412,7 +412,7 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
 
     let bar = progress_bar(quiet);
     let shown = bar.clone();
-    let last = Rc::new(std::cell::Cell::new(f64::NAN));
+    let last = Rc::new(std::cell::Cell::new(None::<f64>));
     let last_seen = last.clone();
     runtime.on_progress(move |p| {
         if let Some(total) = p.episodes_total {
@@ -420,7 +420,7 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
         }
         shown.set_position(p.episodes_done);
         shown.set_message(format!("return {:.3}", p.last_return));
-        last_seen.set(p.last_return);
+        last_seen.set(Some(p.last_return));
     });
     let result = runtime.run();
     bar.finish_and_clear();
@@ -465,8 +465,9 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
                 return ExitCode::RunFailed;
             }
             // The learning curve is derived from episodes.csv; a failure to draw it is no
-            // reason to fail the run.
-            if let Err(e) = crate::plot_cmd::learning_curve(&out_dir) {
+            // reason to fail the run. A run of zero episodes has nothing to draw.
+            let ended_an_episode = last.get().is_some();
+            if ended_an_episode && let Err(e) = crate::plot_cmd::learning_curve(&out_dir) {
                 eprintln!("warning: no learning curve plot: {e}");
             }
             if !quiet {
@@ -475,11 +476,11 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
                     Outcome::Stopped => "stopped by a module",
                     Outcome::Interrupted => unreachable!("handled above"),
                 };
-                eprintln!(
-                    "{how}: last return {:.4}; run directory {}",
-                    last.get(),
-                    out_dir.display()
-                );
+                let last = match last.get() {
+                    Some(r) => format!("last return {r:.4}"),
+                    None => "no episode ended".to_string(),
+                };
+                eprintln!("{how}: {last}; run directory {}", out_dir.display());
             }
             ExitCode::Ok
         }
