@@ -130,13 +130,17 @@ pub fn sweep_report(dir: &Path, manual: Option<f64>) -> String {
     );
     rule.push_str("---|---|---|---|---|---|");
     let _ = writeln!(out, "{header}\n{rule}");
-    let agents: Vec<AgentRuns> = agents(dir)
+    // Each agent with its runs' returns, read once for both tables.
+    let agents: Vec<(AgentRuns, Vec<Vec<f64>>)> = agents(dir)
         .into_iter()
         .filter(|a| a.name != "manual")
+        .map(|a| {
+            let returns = a.returns();
+            (a, returns)
+        })
         .collect();
-    for agent in &agents {
-        let returns = agent.returns();
-        let (shortest, longest) = AgentRuns::run_lengths(&returns);
+    for (agent, returns) in &agents {
+        let (shortest, longest) = AgentRuns::run_lengths(returns);
         let episodes = if shortest == longest {
             format!("{longest}")
         } else {
@@ -144,7 +148,7 @@ pub fn sweep_report(dir: &Path, manual: Option<f64>) -> String {
         };
         let mut row = format!("| {} | {} × {episodes} |", agent.name, returns.len());
         for w in WINDOWS {
-            let _ = write!(row, " {} |", cell(AgentRuns::window_mean(&returns, w)));
+            let _ = write!(row, " {} |", cell(AgentRuns::window_mean(returns, w)));
         }
         let mut best: Option<(f64, Option<f64>)> = None;
         let (mut falls, mut total) = (0usize, 0usize);
@@ -182,7 +186,7 @@ pub fn sweep_report(dir: &Path, manual: Option<f64>) -> String {
         let first_above = |threshold: Option<f64>| {
             threshold.map_or("–".into(), |m| {
                 (0..longest)
-                    .find(|&e| AgentRuns::mean_at(&returns, e).is_some_and(|v| v > m))
+                    .find(|&e| AgentRuns::mean_at(returns, e).is_some_and(|v| v > m))
                     .map_or(format!("never (in {longest})"), |e| format!("{}", e + 1))
             })
         };
@@ -207,8 +211,8 @@ pub fn sweep_report(dir: &Path, manual: Option<f64>) -> String {
 
 /// Per agent and run: the mean return over the run's last `ENDING` episodes and how many
 /// distinct returns they had (1: the run repeats one episode).
-fn run_endings(agents: &[AgentRuns]) -> String {
-    let most_runs = agents.iter().map(|a| a.runs.len()).max().unwrap_or(0);
+fn run_endings(agents: &[(AgentRuns, Vec<Vec<f64>>)]) -> String {
+    let most_runs = agents.iter().map(|(a, _)| a.runs.len()).max().unwrap_or(0);
     let mut out = format!(
         "\nWhere each run ends: mean return over its last {ENDING} episodes (in brackets, how many \
          distinct returns they had)\n\n| agent | last episodes |"
@@ -217,16 +221,15 @@ fn run_endings(agents: &[AgentRuns]) -> String {
         let _ = write!(out, " run {r} |");
     }
     let _ = writeln!(out, "\n|---|---|{}", "---|".repeat(most_runs));
-    for agent in agents {
-        let returns = agent.returns();
-        let (shortest, longest) = AgentRuns::run_lengths(&returns);
+    for (agent, returns) in agents {
+        let (shortest, longest) = AgentRuns::run_lengths(returns);
         let span = if shortest == longest {
             format!("{}–{longest}", longest.saturating_sub(ENDING) + 1)
         } else {
             format!("the last {ENDING} of {shortest}–{longest}")
         };
         let _ = write!(out, "| {} | {span} |", agent.name);
-        for r in &returns {
+        for r in returns {
             let last = &r[r.len().saturating_sub(ENDING)..];
             if last.is_empty() {
                 out.push_str(" – |");

@@ -66,27 +66,3 @@ fn the_same_seed_gives_byte_identical_outputs() {
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
 }
-
-#[test]
-fn a_run_of_zero_episodes_says_so_and_draws_nothing() {
-    let out = scratch("zero");
-    let output = Command::new(env!("CARGO_BIN_EXE_skyrs"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["run", "agents/tutorial/maze-ql.agent", "--episodes", "0"])
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(output.status.success(), "{stderr}");
-    assert!(stderr.contains("finished: no episode ended"), "{stderr}");
-    assert!(
-        !stderr.contains("NaN") && !stderr.contains("warning"),
-        "{stderr}"
-    );
-    let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
-    // Its columns are known once the first episode has ended, so not even a header.
-    assert!(csv.is_empty(), "no episode rows: {csv}");
-    assert!(!out.join("learning-curve.svg").exists());
-    let _ = std::fs::remove_dir_all(&out);
-}

@@ -1,6 +1,7 @@
 //! Reliability (docs/reliability.md): a killed or interrupted run resumes to byte-identical
 //! outputs, learned parameters are reused with `--load` and `--greedy`, a diverging learner stops
-//! with a named error and a kept checkpoint, and no mutated agent text crashes the loader.
+//! with a named error and a kept checkpoint, no mutated agent text crashes the loader, and a run
+//! of zero episodes ends cleanly.
 
 #[path = "support/agent_fuzz.rs"]
 mod agent_fuzz;
@@ -160,6 +161,34 @@ fn checkpoint_episode(dir: &Path) -> u64 {
     assert_eq!(doc["format"], "skyrs-checkpoint");
     assert_eq!(doc["version"], 1);
     doc["episode"].as_u64().unwrap()
+}
+
+#[test]
+fn a_run_of_zero_episodes_says_so_and_draws_nothing() {
+    let out = scratch("zero-episodes");
+    let dir = out.to_str().unwrap();
+    let output = run_to_end(&[
+        "run",
+        "agents/tutorial/maze-ql.agent",
+        "--episodes",
+        "0",
+        "--out",
+        dir,
+    ]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("finished: no episode ended"), "{stderr}");
+    assert!(
+        !stderr.contains("NaN") && !stderr.contains("warning"),
+        "{stderr}"
+    );
+    // Its columns are known once the first episode has ended, so not even a header.
+    let csv = read(&out, "episodes.csv");
+    assert!(
+        csv.is_empty(),
+        "no episode rows: {}",
+        String::from_utf8_lossy(&csv)
+    );
+    assert!(!out.join("learning-curve.svg").exists());
 }
 
 #[test]
