@@ -20,6 +20,12 @@
 //! to the range (`constrain`, SkyAI's min/max constraint). In metres over a few centimetres,
 //! C(max q − q_i) dominates d_i, and the U-gradient, which grows as 1/d_i², throws the wires
 //! metres outside the range within tens of episodes, where each means the same saturated move.
+//!
+//! A third, optional (`radius`): each U_i is kept within an ellipse of the given radii around
+//! its initial grid point, before the range clamp — what SkyAI's grid wire-fitting
+//! (`MAVFWireFittingGridBase`, constraint `gckEoGMinMax`) does, and requires. Without it, fitted
+//! Q iteration's replays of actions that no longer sit on any wire pull wires by several unit
+//! lengths per sample, and they pile up in the corners of the range.
 
 use crate::fa::{ActionValue, FaModule, FaRef, Gradient, fa_out_port};
 use crate::lfa::dot;
@@ -48,6 +54,10 @@ pub struct WireFitting {
     /// Per action dimension (lower, upper) in unit coordinates: where updates keep every U_i;
     /// `None`: anywhere.
     pub bounds: Option<(Vec<f64>, Vec<f64>)>,
+    /// Per dimension, the radii of the ellipse around its initial grid point (`anchors`, wire
+    /// by wire) that updates keep each U_i in, in the wires' coordinates; `None`: no such limit.
+    pub radius: Option<Vec<f64>>,
+    anchors: Vec<f64>,
     /// The gradient's Euclidean norm is scaled down to this when larger (0: never).
     pub gradient_max: f64,
     /// Whether eligibility traces accumulate the U_i even where they replace (see
@@ -88,6 +98,8 @@ impl WireFitting {
             centre: vec![0.0; dim],
             half: vec![1.0; dim],
             bounds: None,
+            radius: None,
+            anchors: Vec::new(),
             gradient_max: 0.0,
             accumulate_u_traces: false,
             q: vec![0.0; wires.len()],
@@ -129,6 +141,45 @@ impl WireFitting {
         };
         self.bounds = Some((unit_of(lower), unit_of(upper)));
         self
+    }
+
+    /// Keeps every U_i within the ellipse of radii `radius` (per dimension, in the wires'
+    /// coordinates: unit ones if `normalized`) around where it is now, after each update; a
+    /// radius of 0 pins that component. For wires still on their initial grid: call after
+    /// `normalized`.
+    pub fn within_radius(mut self, radius: &[f64]) -> Self {
+        debug_assert_eq!(radius.len(), self.dim, "one radius per action dimension");
+        let (k, s) = (self.features, self.stride());
+        self.anchors = (0..self.wires)
+            .flat_map(|i| self.params[i * s + k..(i + 1) * s].to_vec())
+            .collect();
+        self.radius = Some(radius.to_vec());
+        self
+    }
+
+    /// Projects wire `i`'s U_i onto its ellipse (`radius` around its anchor) if it is outside.
+    fn keep_near_anchor(&mut self, i: usize) {
+        let Some(radius) = &self.radius else {
+            return;
+        };
+        let (k, s, dim) = (self.features, self.stride(), self.dim);
+        let anchor = &self.anchors[i * dim..(i + 1) * dim];
+        let u = &mut self.params[i * s + k..(i + 1) * s];
+        let mut norm2 = 0.0;
+        for d in 0..dim {
+            if radius[d] > 0.0 {
+                let z = (u[d] - anchor[d]) / radius[d];
+                norm2 += z * z;
+            } else {
+                u[d] = anchor[d];
+            }
+        }
+        if norm2 > 1.0 {
+            let shrink = 1.0 / norm2.sqrt();
+            for d in 0..dim {
+                u[d] = anchor[d] + (u[d] - anchor[d]) * shrink;
+            }
+        }
     }
 
     /// Action component `x` of dimension `d` in unit coordinates.
@@ -330,15 +381,18 @@ impl ActionValue for WireFitting {
         {
             *t += scale * d;
         }
-        let Some((lower, upper)) = &self.bounds else {
+        if self.radius.is_none() && self.bounds.is_none() {
             return;
-        };
+        }
         let (k, s) = (self.features, self.stride());
         for i in 0..self.wires {
             let wire = i * s + k..(i + 1) * s;
             if wire.start < range.end && range.start < wire.end {
-                for ((u, lo), hi) in self.params[wire].iter_mut().zip(lower).zip(upper) {
-                    *u = u.clamp(*lo, *hi);
+                self.keep_near_anchor(i);
+                if let Some((lower, upper)) = &self.bounds {
+                    for ((u, lo), hi) in self.params[wire].iter_mut().zip(lower).zip(upper) {
+                        *u = u.clamp(*lo, *hi);
+                    }
                 }
             }
         }
@@ -395,6 +449,12 @@ pub fn spec() -> ModuleSpec {
                 ConfigValue::Bool(true),
                 "keep every U_i within [min, max] after each update (SkyAI's min/max constraint); false: wires move freely",
             ),
+            ConfigKey::new(
+                "radius",
+                ConfigType::RealList,
+                ConfigValue::List(vec![]),
+                "per action dimension, keep each U_i within the ellipse of these radii around its initial grid point after each update, in the wires' coordinates (unit ones with `normalize`); SkyAI's grid wire-fitting requires this (its Radiuses; 0.4 with a 3-point grid over [−1, 1] in its humanoid agents); empty: no such limit",
+            ),
             ConfigKey::real(
                 "gradient_max",
                 0.0,
@@ -420,6 +480,7 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         c: f64,
         normalize: bool,
         constrain: bool,
+        radius: Vec<f64>,
         gradient_max: f64,
         u_trace: UTrace,
     }
@@ -466,6 +527,21 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
     let mut fa = WireFitting::on_grid(cfg.features as usize, &levels, &cfg.min, &cfg.max, cfg.c);
     if cfg.normalize {
         fa = fa.normalized(&cfg.min, &cfg.max);
+    }
+    if !cfg.radius.is_empty() {
+        if cfg.radius.len() != cfg.min.len() {
+            return Err(ConfigError::at(
+                "radius",
+                format!(
+                    "needs one entry per action dimension ({}), or none",
+                    cfg.min.len()
+                ),
+            ));
+        }
+        if cfg.radius.iter().any(|r| r.is_nan() || *r < 0.0) {
+            return Err(ConfigError::at("radius", "radii must be 0 or more"));
+        }
+        fa = fa.within_radius(&cfg.radius);
     }
     if cfg.constrain {
         fa = fa.constrained(&cfg.min, &cfg.max);
@@ -645,6 +721,48 @@ mod tests {
         assert_eq!(fa.params[2], 0.5);
         fa.add_scaled(1.0, &[0.0; 6], 2..3);
         assert_eq!(fa.params[2], 0.05);
+    }
+
+    /// With a radius, an update keeps each touched U_i within its ellipse around its grid
+    /// point (projected along the line to it), then within the range; computed by hand.
+    #[test]
+    fn updates_keep_each_wire_near_its_grid_point() {
+        // Two wires at −1 and 1 (unit coordinates of ±5 cm) in 2-D: U_0 = (−1, −1), U_1 = (1, 1).
+        let make = || {
+            WireFitting::on_grid(1, &[2, 2], &[-0.05, -0.05], &[0.05, 0.05], 0.001)
+                .normalized(&[-0.05, -0.05], &[0.05, 0.05])
+                .within_radius(&[0.4, 0.2])
+                .constrained(&[-0.05, -0.05], &[0.05, 0.05])
+        };
+        let mut fa = make();
+        // layout per wire: θ (1), U (2); wire 0 is (−1, −1), wire 3 is (1, 1).
+        let mut delta = vec![0.0; 12];
+        // Wire 0 moved by (+0.8, +0.2): (0.8/0.4)² + (0.2/0.2)² = 5 > 1, so it is pulled back
+        // to anchor + (0.8, 0.2)/√5 = (−1 + 0.357771, −1 + 0.089443).
+        delta[1] = 0.8;
+        delta[2] = 0.2;
+        // Wire 3 moved by (−0.2, 0): (0.5)² < 1, inside: it stays at (0.8, 1).
+        delta[10] = -0.2;
+        fa.add_scaled(1.0, &delta, 0..12);
+        let r5 = 5f64.sqrt();
+        assert!((fa.wire(0)[0] - (-1.0 + 0.8 / r5)).abs() < 1e-15);
+        assert!((fa.wire(0)[1] - (-1.0 + 0.2 / r5)).abs() < 1e-15);
+        assert_eq!(fa.wire(3), &[0.8, 1.0]);
+        // Moved outward (−0.3, 0): inside the ellipse ((0.3/0.4)² < 1) but outside the range, so
+        // the range clamp still applies.
+        let mut fa = make();
+        let mut out = vec![0.0; 12];
+        out[1] = -0.3;
+        fa.add_scaled(1.0, &out, 0..12);
+        assert_eq!(fa.wire(0), &[-1.0, -1.0]);
+        // A zero radius pins its component; the other still moves within its radius.
+        let mut pinned = WireFitting::on_grid(1, &[2, 2], &[-1.0, -1.0], &[1.0, 1.0], 0.001)
+            .within_radius(&[0.0, 0.5]);
+        let mut moved = vec![0.0; 12];
+        moved[1] = 0.3;
+        moved[2] = 0.3;
+        pinned.add_scaled(1.0, &moved, 0..12);
+        assert_eq!(pinned.wire(0), &[-1.0, -0.7]);
     }
 
     #[test]
