@@ -73,13 +73,22 @@ fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
     files
 }
 
-/// The first differing line, side by side.
+/// The first differing line, side by side; a long line (a JSON file is one) is shown only
+/// around its first differing character.
 fn first_difference(expected: &[u8], actual: &[u8]) -> String {
     let e = String::from_utf8_lossy(expected);
     let a = String::from_utf8_lossy(actual);
     for (i, (le, la)) in e.lines().zip(a.lines()).enumerate() {
         if le != la {
-            return format!("line {}:\n  expected: {le}\n  actual:   {la}", i + 1);
+            let (le, la): (Vec<char>, Vec<char>) = (le.chars().collect(), la.chars().collect());
+            let col = le.iter().zip(&la).take_while(|(x, y)| x == y).count();
+            return format!(
+                "line {}, column {}:\n  expected: {}\n  actual:   {}",
+                i + 1,
+                col + 1,
+                around(&le, col),
+                around(&la, col)
+            );
         }
     }
     format!(
@@ -87,6 +96,25 @@ fn first_difference(expected: &[u8], actual: &[u8]) -> String {
         e.lines().count(),
         a.lines().count()
     )
+}
+
+/// `line` whole if short, else the characters within `WINDOW` of `col`, with `…` for the rest.
+fn around(line: &[char], col: usize) -> String {
+    const WINDOW: usize = 80;
+    if line.len() <= 2 * WINDOW {
+        return line.iter().collect();
+    }
+    let start = col.saturating_sub(WINDOW);
+    let end = (col + WINDOW).min(line.len());
+    let mut out = String::new();
+    if start > 0 {
+        out.push('…');
+    }
+    out.extend(&line[start..end]);
+    if end < line.len() {
+        out.push('…');
+    }
+    out
 }
 
 /// Agents may `load` the example plugins of `modules/plugins/`: build them (a no-op when up
@@ -241,4 +269,25 @@ fn find_golden_leaves(dir: &Path, out: &mut Vec<PathBuf>) {
     if has_files {
         out.push(dir.to_path_buf());
     }
+}
+
+/// A difference deep in a long line is shown with its column and the text around it, not the
+/// whole line.
+#[test]
+fn long_lines_are_shown_around_their_first_difference() {
+    let expected = format!("head\n{}1{}\n", "a".repeat(500), "b".repeat(500));
+    let actual = format!("head\n{}2{}\n", "a".repeat(500), "b".repeat(500));
+    let shown = first_difference(expected.as_bytes(), actual.as_bytes());
+    let window = format!("…{}1{}…", "a".repeat(80), "b".repeat(79));
+    assert_eq!(
+        shown,
+        format!(
+            "line 2, column 501:\n  expected: {window}\n  actual:   {}",
+            window.replace('1', "2")
+        )
+    );
+    assert_eq!(
+        first_difference(b"x\ny\n", b"x\nz\n"),
+        "line 2, column 1:\n  expected: y\n  actual:   z"
+    );
 }
