@@ -54,10 +54,10 @@ pub struct WireFitting {
     /// Per action dimension (lower, upper) in unit coordinates: where updates keep every U_i;
     /// `None`: anywhere.
     pub bounds: Option<(Vec<f64>, Vec<f64>)>,
-    /// Per dimension, the radii of the ellipse around its initial grid point (`anchors`, wire
-    /// by wire) that updates keep each U_i in, in the wires' coordinates; `None`: no such limit.
-    pub radius: Option<Vec<f64>>,
-    anchors: Vec<f64>,
+    /// Where updates keep each U_i (`within_radius`): the ellipse radii per dimension, in the
+    /// wires' coordinates, and every wire's initial grid point (wire by wire); `None`: anywhere
+    /// in `bounds`. One field, so radii never exist without the points they are around.
+    near_grid: Option<(Vec<f64>, Vec<f64>)>,
     /// The gradient's Euclidean norm is scaled down to this when larger (0: never).
     pub gradient_max: f64,
     /// Whether eligibility traces accumulate the U_i even where they replace (see
@@ -98,8 +98,7 @@ impl WireFitting {
             centre: vec![0.0; dim],
             half: vec![1.0; dim],
             bounds: None,
-            radius: None,
-            anchors: Vec::new(),
+            near_grid: None,
             gradient_max: 0.0,
             accumulate_u_traces: false,
             q: vec![0.0; wires.len()],
@@ -150,20 +149,20 @@ impl WireFitting {
     pub fn within_radius(mut self, radius: &[f64]) -> Self {
         debug_assert_eq!(radius.len(), self.dim, "one radius per action dimension");
         let (k, s) = (self.features, self.stride());
-        self.anchors = (0..self.wires)
+        let anchors = (0..self.wires)
             .flat_map(|i| self.params[i * s + k..(i + 1) * s].to_vec())
             .collect();
-        self.radius = Some(radius.to_vec());
+        self.near_grid = Some((radius.to_vec(), anchors));
         self
     }
 
     /// Projects wire `i`'s U_i onto its ellipse (`radius` around its anchor) if it is outside.
     fn keep_near_anchor(&mut self, i: usize) {
-        let Some(radius) = &self.radius else {
+        let (k, s, dim) = (self.features, self.stride(), self.dim);
+        let Some((radius, anchors)) = &self.near_grid else {
             return;
         };
-        let (k, s, dim) = (self.features, self.stride(), self.dim);
-        let anchor = &self.anchors[i * dim..(i + 1) * dim];
+        let anchor = &anchors[i * dim..(i + 1) * dim];
         let u = &mut self.params[i * s + k..(i + 1) * s];
         let mut norm2 = 0.0;
         for d in 0..dim {
@@ -381,7 +380,7 @@ impl ActionValue for WireFitting {
         {
             *t += scale * d;
         }
-        if self.radius.is_none() && self.bounds.is_none() {
+        if self.near_grid.is_none() && self.bounds.is_none() {
             return;
         }
         let (k, s) = (self.features, self.stride());
