@@ -30,6 +30,18 @@ pub enum Command {
     Sweep(SweepArgs),
     /// Draw figures: a run directory's learning curve, or a sweep's Fig. 4 (and Figs. 5, 6).
     Plot(PlotArgs),
+    /// Summarise a run's decision log (decisions.jsonl): what the policy chose, among which
+    /// alternatives, with which values and probabilities.
+    Decisions(DecisionsArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct DecisionsArgs {
+    /// A run directory holding decisions.jsonl (or the file itself).
+    pub run_dir: PathBuf,
+    /// List every decision of this episode (numbered from 1) instead of the per-episode summary.
+    #[arg(long)]
+    pub episode: Option<i64>,
 }
 
 /// What every command that reads an agent takes.

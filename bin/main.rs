@@ -3,6 +3,7 @@
 mod chart;
 mod children;
 mod cli;
+mod decisions_cmd;
 mod host;
 mod modules_cmd;
 mod plot_cmd;
@@ -71,6 +72,7 @@ fn main() {
             }
         },
         Command::Modules(args) => modules_cmd::run(args),
+        Command::Decisions(args) => decisions_cmd::run(args),
     };
     std::process::exit(code as i32);
 }

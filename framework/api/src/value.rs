@@ -123,6 +123,13 @@ impl Value {
         }
     }
 
+    pub fn as_text(&self) -> Option<&str> {
+        match self {
+            Value::Text(s) => Some(s),
+            _ => None,
+        }
+    }
+
     pub fn as_record(&self) -> Option<&Record> {
         match self {
             Value::Record(r) => Some(r),

@@ -2,6 +2,7 @@
 
 pub mod action_logger;
 pub mod csv_file;
+pub mod decision_logger;
 pub mod episode_logger;
 pub mod manager;
 pub mod maze;
@@ -19,6 +20,7 @@ pub fn register(registry: &mut Registry) {
         (reward::spec(), reward::build),
         (episode_logger::spec(), episode_logger::build),
         (action_logger::spec(), action_logger::build),
+        (decision_logger::spec(), decision_logger::build),
         (utils::counter_spec(), utils::build_counter),
         (utils::constant_spec(), utils::build_constant),
         (utils::printer_spec(), utils::build_printer),

@@ -37,6 +37,22 @@ pub trait ActionValue: Send {
         rng: &mut ModuleRng,
         out: &mut Action,
     ) -> f64;
+    /// [`select`](Self::select), also writing into `why` the alternatives it chose among (for
+    /// decision logs). It must draw from `rng` exactly as `select` does, so that switching a
+    /// log on never changes a run. The default explains nothing.
+    #[allow(clippy::too_many_arguments)] // select's arguments plus the explanation
+    fn select_explained(
+        &mut self,
+        x: &[f64],
+        sel: Option<&[i64]>,
+        tau: f64,
+        rng: &mut ModuleRng,
+        out: &mut Action,
+        why: &mut Vec<Alternative>,
+    ) -> f64 {
+        why.clear();
+        self.select(x, sel, tau, rng, out)
+    }
     /// Writes ∇θ Q(x, u) into `grad` at `offset` (only the nonzero blocks, recorded as ranges)
     /// and returns Q(x, u), which it computes on the way.
     fn gradient(&mut self, x: &[f64], u: &Action, grad: &mut Gradient, offset: usize) -> f64;
@@ -45,6 +61,57 @@ pub trait ActionValue: Send {
     /// θ, flattened in the FA's documented order.
     fn params(&self) -> Vec<f64>;
     fn set_params(&mut self, params: &[f64]) -> Result<(), String>;
+}
+
+/// One alternative of an exploratory selection, with the value and probability it had.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Alternative {
+    /// The sub-space (structured FA) it belongs to; 0 for a flat FA.
+    pub space: usize,
+    /// The action (or wire) index within that sub-space. At stage 0 of a structured FA, the
+    /// candidate the sub-space proposed.
+    pub index: usize,
+    /// Q(x, u) of the alternative.
+    pub value: f64,
+    /// The probability it had of being drawn at its stage.
+    pub prob: f64,
+    /// 0: the final draw (among sub-spaces for a structured FA, among actions for a flat FA);
+    /// 1: the draw inside a sub-space that proposed its candidate (eq. 10's first stage).
+    pub stage: u8,
+}
+
+/// The probabilities of a Boltzmann draw at temperature `tau`, greedy (one-hot at the first
+/// maximum) where `select` is greedy.
+pub fn selection_probabilities(values: &[f64], weights: Option<&[f64]>, tau: f64) -> Vec<f64> {
+    if tau <= 1e-12 {
+        let best = skyrs_modules_core::select::argmax(values);
+        return (0..values.len())
+            .map(|i| f64::from(u8::from(i == best)))
+            .collect();
+    }
+    skyrs_modules_core::select::boltzmann_probabilities(values, weights, tau)
+}
+
+/// Appends one alternative per value of a flat draw at `stage`.
+pub fn push_alternatives(
+    why: &mut Vec<Alternative>,
+    space: usize,
+    indices: impl Iterator<Item = usize>,
+    values: &[f64],
+    probs: &[f64],
+    stage: u8,
+) {
+    why.extend(
+        indices
+            .zip(values.iter().zip(probs))
+            .map(|(index, (&value, &prob))| Alternative {
+                space,
+                index,
+                value,
+                prob,
+                stage,
+            }),
+    );
 }
 
 /// A sparse-by-blocks gradient in a dense buffer: `values` has length |θ|; only `ranges` are

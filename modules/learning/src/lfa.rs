@@ -2,7 +2,10 @@
 //! ∇θ Q(x, u) = (δ_1u φᵀ, …, δ_|U|u φᵀ)ᵀ: the block of action u is φ(x), the rest is zero.
 //! θ is laid out as (θ_1ᵀ, …, θ_|U|ᵀ).
 
-use crate::fa::{ActionValue, FaModule, FaRef, Gradient, fa_out_port, is_selectable};
+use crate::fa::{
+    ActionValue, Alternative, FaModule, FaRef, Gradient, fa_out_port, is_selectable,
+    push_alternatives, selection_probabilities,
+};
 use skyrs_api::{
     Action, BuildArgs, ConfigError, ConfigKey, ConfigType, Module, ModuleRng, ModuleSpec,
 };
@@ -119,6 +122,28 @@ impl ActionValue for LinearFa {
         let i = boltzmann(rng, &self.values, None, tau);
         set_discrete(out, self.indices[i]);
         self.values[i]
+    }
+    fn select_explained(
+        &mut self,
+        x: &[f64],
+        sel: Option<&[i64]>,
+        tau: f64,
+        rng: &mut ModuleRng,
+        out: &mut Action,
+        why: &mut Vec<Alternative>,
+    ) -> f64 {
+        let v = self.select(x, sel, tau, rng, out);
+        why.clear();
+        let probs = selection_probabilities(&self.values, None, tau);
+        push_alternatives(
+            why,
+            0,
+            self.indices.iter().copied(),
+            &self.values,
+            &probs,
+            0,
+        );
+        v
     }
     fn gradient(&mut self, x: &[f64], u: &Action, grad: &mut Gradient, offset: usize) -> f64 {
         let k = self.features;

@@ -18,7 +18,7 @@
 //! λ = 0 gives Q(0): the trace stays zero and (1c) is one-step Q-learning (e' ∇Q).
 //! A terminal transition uses V(x') = 0; see [`QLambda`] for the task protocol.
 
-use crate::fa::{ActionValue, FaRef, Gradient, check_len, fa_in_port};
+use crate::fa::{ActionValue, Alternative, FaRef, Gradient, check_len, fa_in_port};
 use skyrs_api::{
     Action, BuildArgs, ConfigError, ConfigKey, ConfigType, ConfigValue, Context, Module,
     ModuleError, ModuleRng, ModuleSpec, PortSpec, PortType, RngState, Schedule, Value,
@@ -166,6 +166,34 @@ impl PengQ {
     }
 }
 
+/// The `decision` signal of a learner: connect it to a `DecisionLogger` to see what the policy
+/// does. Choosing is unchanged whether it is connected or not.
+pub(crate) fn decision_port() -> PortSpec {
+    PortSpec::signal(
+        "decision",
+        PortType::Text,
+        "per decision, a JSON object: the raw state, the chosen action, its value, τ and the alternatives chosen among (value and probability of each); emitted only when connected",
+    )
+}
+
+/// The JSON object a learner's `decision` signal carries.
+pub(crate) fn decision_record(
+    state: &Value,
+    action: &Action,
+    value: f64,
+    tau: Option<f64>,
+    alternatives: &[Alternative],
+) -> Value {
+    let record = serde_json::json!({
+        "state": state.as_vector().unwrap_or(&[]),
+        "action": { "space": action.space, "index": action.index, "params": action.params },
+        "value": value,
+        "tau": tau,
+        "alternatives": alternatives,
+    });
+    Value::Text(record.to_string())
+}
+
 /// Reads an episode number input (0 if unconnected).
 pub(crate) fn episode_of(ctx: &dyn Context, port: usize) -> u64 {
     ctx.input(port)
@@ -228,6 +256,7 @@ const FA: usize = 7;
 const ACTION_SIGNAL: usize = 8;
 const ACTION: usize = 9;
 const TD_ERROR: usize = 10;
+const DECISION: usize = 11;
 
 pub(crate) fn learner_ports() -> Vec<PortSpec> {
     vec![
@@ -252,6 +281,7 @@ pub fn spec() -> ModuleSpec {
         PortSpec::signal("action", PortType::Action, "the chosen action"),
         PortSpec::out("action", PortType::Action, "the last chosen action"),
         PortSpec::out("td_error", PortType::Real, "e' of the last update (eq. 1b)"),
+        decision_port(),
     ]);
     ModuleSpec {
         type_name: "QLambda",
@@ -324,6 +354,7 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         action: Action::default(),
         reward: 0.0,
         episode: 0,
+        alternatives: Vec::new(),
     }))
 }
 
@@ -350,6 +381,8 @@ pub struct QLambda {
     /// update would depend on whether this module's `end_of_episode` slot is connected before
     /// or after the manager's.
     episode: u64,
+    /// What the last explained selection chose among (only when `decision` is connected).
+    alternatives: Vec<Alternative>,
 }
 
 impl QLambda {
@@ -415,19 +448,35 @@ impl Module for QLambda {
                 std::mem::swap(&mut self.last, &mut self.next);
                 let handle = self.fa.as_ref().expect("started");
                 let mut fa = handle.lock();
-                if ctx.run_info().greedy {
-                    fa.greedy(&self.last.x, self.last.sel(), &mut self.action);
-                } else {
-                    let tau = self.tau.at(self.episode);
-                    fa.select(
+                let explain = ctx.is_connected(DECISION);
+                let greedy = ctx.run_info().greedy;
+                let tau = (!greedy).then(|| self.tau.at(self.episode));
+                let q = match tau {
+                    None => fa.greedy(&self.last.x, self.last.sel(), &mut self.action),
+                    Some(tau) if explain => fa.select_explained(
                         &self.last.x,
                         self.last.sel(),
                         tau,
                         &mut self.rng,
                         &mut self.action,
-                    );
-                }
+                        &mut self.alternatives,
+                    ),
+                    Some(tau) => fa.select(
+                        &self.last.x,
+                        self.last.sel(),
+                        tau,
+                        &mut self.rng,
+                        &mut self.action,
+                    ),
+                };
                 drop(fa);
+                if explain {
+                    if greedy {
+                        self.alternatives.clear();
+                    }
+                    let record = decision_record(value, &self.action, q, tau, &self.alternatives);
+                    ctx.emit(DECISION, record);
+                }
                 self.pending = true;
                 self.reward = 0.0;
                 ctx.publish(ACTION, Value::Action(self.action.clone()));

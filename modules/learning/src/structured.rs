@@ -11,7 +11,10 @@
 //! P(x) arrives with every query (the learner reads it from the task's `selectable` port); an
 //! action's `space` is p.
 
-use crate::fa::{ActionValue, FaRef, Gradient, fa_in_port, fa_out_port, is_selectable};
+use crate::fa::{
+    ActionValue, Alternative, FaRef, Gradient, fa_in_port, fa_out_port, is_selectable,
+    selection_probabilities,
+};
 use skyrs_api::{
     Action, BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleRng, ModuleSpec,
     Value,
@@ -149,6 +152,55 @@ impl ActionValue for StructuredFa {
             self.picked_weights.push(self.weights[p]);
         }
         let i = boltzmann(rng, &self.values, Some(&self.picked_weights), tau);
+        let p = self.spaces[i];
+        out.clone_from(&self.candidates[p]);
+        out.space = p;
+        self.values[i]
+    }
+    /// Stage 1: each selectable sub-space's own alternatives (stage 1 entries, its draw's
+    /// probabilities); stage 0: the candidates they proposed, with the probabilities of (10).
+    fn select_explained(
+        &mut self,
+        x: &[f64],
+        sel: Option<&[i64]>,
+        tau: f64,
+        rng: &mut ModuleRng,
+        out: &mut Action,
+        why: &mut Vec<Alternative>,
+    ) -> f64 {
+        why.clear();
+        self.fill_spaces(sel);
+        self.values.clear();
+        self.picked_weights.clear();
+        let mut inner = Vec::new();
+        for &p in &self.spaces {
+            let v = self.subs[p].lock().select_explained(
+                x,
+                None,
+                tau,
+                rng,
+                &mut self.candidates[p],
+                &mut inner,
+            );
+            why.extend(inner.drain(..).map(|a| Alternative {
+                space: p,
+                stage: 1,
+                ..a
+            }));
+            self.values.push(v);
+            self.picked_weights.push(self.weights[p]);
+        }
+        let i = boltzmann(rng, &self.values, Some(&self.picked_weights), tau);
+        let probs = selection_probabilities(&self.values, Some(&self.picked_weights), tau);
+        for (k, &p) in self.spaces.iter().enumerate() {
+            why.push(Alternative {
+                space: p,
+                index: self.candidates[p].index,
+                value: self.values[k],
+                prob: probs[k],
+                stage: 0,
+            });
+        }
         let p = self.spaces[i];
         out.clone_from(&self.candidates[p]);
         out.space = p;

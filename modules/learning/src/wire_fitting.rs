@@ -27,7 +27,10 @@
 //! Q iteration's replays of actions that no longer sit on any wire pull wires by several unit
 //! lengths per sample, and they pile up in the corners of the range.
 
-use crate::fa::{ActionValue, FaModule, FaRef, Gradient, fa_out_port};
+use crate::fa::{
+    ActionValue, Alternative, FaModule, FaRef, Gradient, fa_out_port, push_alternatives,
+    selection_probabilities,
+};
 use crate::lfa::dot;
 use skyrs_api::{
     Action, BuildArgs, ConfigError, ConfigKey, ConfigType, ConfigValue, Module, ModuleRng,
@@ -320,6 +323,22 @@ impl ActionValue for WireFitting {
         let at = i * self.stride() + self.features;
         self.unit.copy_from_slice(&self.params[at..at + self.dim]);
         self.interpolate(best).0
+    }
+    /// WF-Boltzmann's alternatives are the wires, each valued q_i(x).
+    fn select_explained(
+        &mut self,
+        x: &[f64],
+        sel: Option<&[i64]>,
+        tau: f64,
+        rng: &mut ModuleRng,
+        out: &mut Action,
+        why: &mut Vec<Alternative>,
+    ) -> f64 {
+        let v = self.select(x, sel, tau, rng, out);
+        why.clear();
+        let probs = selection_probabilities(&self.q, None, tau);
+        push_alternatives(why, 0, 0..self.wires, &self.q, &probs, 0);
+        v
     }
     fn gradient(&mut self, x: &[f64], u: &Action, grad: &mut Gradient, offset: usize) -> f64 {
         let best = self.compute_q(x);

@@ -263,6 +263,12 @@ impl Module for WalkingTaskModule {
                     return Ok(());
                 }
                 let r = self.finish_action(ctx)?;
+                // The report follows the episode action by action (decision logs read it).
+                let obs = object::<Observation>(ctx, OBSERVATION, "observation")?;
+                let d = self.task.distance(obs);
+                self.distance = if d.is_finite() { d } else { 0.0 };
+                self.time = obs.time;
+                self.publish_report(ctx);
                 ctx.emit(REWARD, Value::Real(r));
                 self.decide(ctx)?;
             }
