@@ -10,6 +10,7 @@ mod plot_cmd;
 mod report;
 mod results;
 mod run_cmd;
+mod run_summary;
 mod sweep_cmd;
 
 use clap::Parser;

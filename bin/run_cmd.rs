@@ -481,6 +481,9 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
                     None => "no episode ended".to_string(),
                 };
                 eprintln!("{how}: {last}; run directory {}", out_dir.display());
+                if let Some(summary) = crate::run_summary::last_episodes(&out_dir) {
+                    eprint!("{summary}");
+                }
             }
             ExitCode::Ok
         }

@@ -102,8 +102,17 @@ pub struct PrimitiveConfig {
     /// short of the foot's centre keeps it off the sole's outer edge, where the foot rolls.
     pub stance_com_inset: f64,
     /// Reachable swing-sole x relative to the stance sole (m).
+    ///
+    /// The swing foot's workspace is where the robot can take the step: put the foot down and
+    /// shift onto either foot. The default box is the one measured so (docs/humanoid.md,
+    /// "Where a step can be taken"): from every 5 cm grid point inside it a step succeeds; a
+    /// foot 20 cm or more ahead, or 15 cm behind and wide, falls when it comes down. A box
+    /// that lets the swing foot go where no step succeeds traps learners: forward sf moves
+    /// are rewarded, so they drive the foot to the front of the box, and every put-down
+    /// there falls (docs/results.md, "Why a run stands still").
     pub reach_x: [f64; 2],
-    /// Reachable lateral distance of the swing sole from the stance sole, outward (m).
+    /// Reachable lateral distance of the swing sole from the stance sole, outward (m); see
+    /// `reach_x`.
     pub reach_y: [f64; 2],
 }
 
@@ -120,8 +129,8 @@ impl Default for PrimitiveConfig {
             touchdown_force: 100.0,
             max_step: 0.05,
             stance_com_inset: 0.015,
-            reach_x: [-0.3, 0.3],
-            reach_y: [0.14, 0.3],
+            reach_x: [-0.15, 0.15],
+            reach_y: [0.14, 0.21],
         }
     }
 }

@@ -6,6 +6,15 @@
 //! current FA for the samples of the `top_episodes` (N_smp) episodes of highest return seen so
 //! far, then the FA is fitted to them by gradient descent on the squared error,
 //! θ ← θ + α (o_n − Q(x_n, u_n)) ∇θ Q(x_n, u_n), `epochs` passes over the samples in order.
+//!
+//! Optionally, as SkyAI's fitted Q iteration does by default (`MinRewardDeviationRate` 0.2,
+//! `EliminateSampleByDeviation`), an episode whose per-action rewards vary little is not used:
+//! with `min_reward_deviation_rate` ρ > 0, an episode is stored only if the standard deviation
+//! of its samples' rewards exceeds ρ times the largest such deviation of any episode so far
+//! (this one included), and stored episodes that fall below that bar as it rises are dropped.
+//! Episodes of near-constant reward (standing still, shuffling a foot) carry no information
+//! about which action is better and would otherwise fill the store whenever their return beats
+//! the early falls. The paper does not mention it.
 
 use crate::fa::{ActionValue, FaRef, Gradient, fa_in_port};
 use crate::qlambda::Observed;
@@ -45,6 +54,12 @@ pub struct FittedQ {
     pub alpha: f64,
     pub top_episodes: usize,
     pub epochs: usize,
+    /// ρ of the reward-deviation filter (0: off).
+    pub min_deviation_rate: f64,
+    /// Drop stored episodes that fall below the filter's bar as it rises.
+    pub eliminate_by_deviation: bool,
+    /// The largest standard deviation of an episode's rewards offered so far.
+    pub max_deviation: f64,
     /// The best episodes so far, highest return first (ties: the earlier first).
     pub best: Vec<Episode>,
     targets: Vec<f64>,
@@ -59,6 +74,9 @@ impl FittedQ {
             alpha,
             top_episodes,
             epochs,
+            min_deviation_rate: 0.0,
+            eliminate_by_deviation: true,
+            max_deviation: 0.0,
             best: Vec::new(),
             targets: Vec::new(),
             grad: Gradient::default(),
@@ -70,6 +88,17 @@ impl FittedQ {
     pub fn add_episode(&mut self, episode: Episode) {
         if episode.samples.is_empty() || self.top_episodes == 0 {
             return;
+        }
+        if self.min_deviation_rate > 0.0 {
+            let deviation = reward_deviation(&episode);
+            self.max_deviation = self.max_deviation.max(deviation);
+            let bar = self.min_deviation_rate * self.max_deviation;
+            if self.eliminate_by_deviation {
+                self.best.retain(|e| reward_deviation(e) >= bar);
+            }
+            if deviation <= bar && episode.samples.len() > 1 {
+                return;
+            }
         }
         let at = self
             .best
@@ -122,6 +151,22 @@ impl FittedQ {
     }
 }
 
+/// The standard deviation (population) of an episode's per-action rewards.
+pub fn reward_deviation(episode: &Episode) -> f64 {
+    let n = episode.samples.len() as f64;
+    if n == 0.0 {
+        return 0.0;
+    }
+    let mean = episode.samples.iter().map(|s| s.reward).sum::<f64>() / n;
+    let sq = episode
+        .samples
+        .iter()
+        .map(|s| s.reward * s.reward)
+        .sum::<f64>()
+        / n;
+    (sq - mean * mean).max(0.0).sqrt()
+}
+
 const EPISODE_START: usize = 0;
 const STATE: usize = 1;
 const ACTION: usize = 2;
@@ -157,6 +202,8 @@ pub fn spec() -> ModuleSpec {
             ConfigKey::int("interval", 3, "N_FQI: episodes between iterations"),
             ConfigKey::int("top_episodes", 10, "N_smp: iterate over the samples of this many best episodes"),
             ConfigKey::int("epochs", 1, "gradient-descent passes over the samples per iteration"),
+            ConfigKey::real("min_reward_deviation_rate", 0.0, "ρ: use an episode only if the standard deviation of its per-action rewards exceeds ρ times the largest seen (SkyAI's MinRewardDeviationRate; 0: off)"),
+            ConfigKey::bool("eliminate_by_deviation", true, "with ρ > 0, also drop stored episodes that fall below the bar as it rises (SkyAI's EliminateSampleByDeviation)"),
         ],
     }
 }
@@ -169,8 +216,16 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         interval: i64,
         top_episodes: i64,
         epochs: i64,
+        min_reward_deviation_rate: f64,
+        eliminate_by_deviation: bool,
     }
     let cfg: Cfg = args.config.deserialize()?;
+    if !(0.0..1.0).contains(&cfg.min_reward_deviation_rate) {
+        return Err(ConfigError::at(
+            "min_reward_deviation_rate",
+            "must be in [0, 1)",
+        ));
+    }
     if !(0.0..=1.0).contains(&cfg.gamma) {
         return Err(ConfigError::at("gamma", "must be in [0, 1]"));
     }
@@ -183,13 +238,16 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
             return Err(ConfigError::at(k, "must be at least 1"));
         }
     }
+    let mut fqi = FittedQ::new(
+        cfg.gamma,
+        cfg.alpha,
+        cfg.top_episodes as usize,
+        cfg.epochs as usize,
+    );
+    fqi.min_deviation_rate = cfg.min_reward_deviation_rate;
+    fqi.eliminate_by_deviation = cfg.eliminate_by_deviation;
     Ok(Box::new(FqiModule {
-        fqi: FittedQ::new(
-            cfg.gamma,
-            cfg.alpha,
-            cfg.top_episodes as usize,
-            cfg.epochs as usize,
-        ),
+        fqi,
         interval: cfg.interval as u64,
         fa: None,
         current: Episode::default(),
@@ -316,6 +374,7 @@ impl Module for FqiModule {
         Some(serde_json::json!({
             "episodes": self.episodes,
             "iterations": self.iterations,
+            "max_deviation": self.fqi.max_deviation,
             "best": self.fqi.best.iter().map(episode_to_json).collect::<Vec<_>>(),
         }))
     }
@@ -324,6 +383,8 @@ impl Module for FqiModule {
         let bad = |e: serde_json::Error| ModuleError::new(format!("bad checkpoint: {e}"));
         self.episodes = serde_json::from_value(state["episodes"].clone()).map_err(bad)?;
         self.iterations = serde_json::from_value(state["iterations"].clone()).map_err(bad)?;
+        // Checkpoints written before the filter existed have no deviation: 0 is what it was.
+        self.fqi.max_deviation = state["max_deviation"].as_f64().unwrap_or(0.0);
         let best: Vec<serde_json::Value> =
             serde_json::from_value(state["best"].clone()).map_err(bad)?;
         self.fqi.best = best
@@ -615,6 +676,48 @@ mod tests {
         assert_eq!(best[1].samples.len(), 1, "cut off: one complete tuple");
         assert_eq!(state["iterations"], 1);
         assert_ne!(fa.lock().params(), vec![0.0, 0.0]);
+    }
+
+    /// SkyAI's reward-deviation filter with ρ = 0.2, by hand: rewards (−1, 1) have σ = 1,
+    /// (−0.1, −0.1) σ = 0, (0, 10) σ = 5, (−2, 0) σ = 1.
+    #[test]
+    fn reward_deviation_filter_drops_flat_episodes() {
+        let ep = |rewards: &[f64]| Episode {
+            states: vec![],
+            samples: rewards
+                .iter()
+                .map(|&reward| Sample {
+                    x: 0,
+                    u: Action::default(),
+                    reward,
+                    next: None,
+                })
+                .collect(),
+            ret: rewards.iter().sum(),
+        };
+        assert_eq!(reward_deviation(&ep(&[-1.0, 1.0])), 1.0);
+        assert_eq!(reward_deviation(&ep(&[0.0, 10.0])), 5.0);
+        let mut f = FittedQ::new(0.9, 0.05, 10, 1);
+        f.min_deviation_rate = 0.2;
+        f.add_episode(ep(&[-1.0, 1.0])); // max σ 1, bar 0.2: kept
+        f.add_episode(ep(&[-0.1, -0.1])); // σ 0 ≤ 0.2: not stored, though its return is higher
+        assert_eq!(f.best.len(), 1);
+        f.add_episode(ep(&[0.0, 10.0])); // max σ 5, bar 1: the σ = 1 episode (1 < 1? no) stays
+        assert_eq!(f.best.len(), 2);
+        f.add_episode(ep(&[0.0, 12.0])); // max σ 6, bar 1.2: the σ = 1 episode is dropped
+        let rets: Vec<f64> = f.best.iter().map(|e| e.ret).collect();
+        assert_eq!(rets, vec![12.0, 10.0]);
+        assert_eq!(f.max_deviation, 6.0);
+        f.add_episode(ep(&[-2.0, 0.0])); // σ 1 ≤ 1.2: not stored
+        assert_eq!(f.best.len(), 2);
+        // Without elimination the stored σ = 1 episode would have stayed.
+        let mut g = FittedQ::new(0.9, 0.05, 10, 1);
+        g.min_deviation_rate = 0.2;
+        g.eliminate_by_deviation = false;
+        for e in [ep(&[-1.0, 1.0]), ep(&[0.0, 12.0])] {
+            g.add_episode(e);
+        }
+        assert_eq!(g.best.len(), 2);
     }
 
     #[test]

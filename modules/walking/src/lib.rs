@@ -3,6 +3,7 @@
 pub mod balancer;
 pub mod gait;
 pub mod keyboard;
+pub mod operator;
 pub mod primitives;
 pub mod recorder;
 pub mod simulator;
@@ -143,6 +144,7 @@ pub fn register(registry: &mut Registry) {
         (task::spec(), task::build),
         (gait::spec(), gait::build),
         (keyboard::spec(), keyboard::build),
+        (operator::spec(), operator::build),
         (recorder::spec(), recorder::build),
     ];
     for (spec, factory) in types {
