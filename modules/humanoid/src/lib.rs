@@ -50,6 +50,7 @@ pub mod primitives;
 pub mod sim;
 pub mod svg;
 pub mod task;
+pub mod workspace;
 
 pub use balancer::{BalanceReference, Balancer, BalancerConfig, Support};
 pub use builder::PhysicsSettings;
