@@ -9,7 +9,9 @@ use skyrs_humanoid::workspace::{StepTrial, step_falls};
 fn main() {
     let model = Model::bundled();
     let outwards = [0.0, 0.05, 0.10];
-    println!("Swing foot moved dx forward and `outward` away from the stance foot (feet start 0.16 m apart), in sf moves of at most 5 cm, then down, then a shift onto the moved foot / back onto the stance foot, then 2 s standing.\n");
+    println!(
+        "Swing foot moved dx forward and `outward` away from the stance foot (feet start 0.16 m apart), in sf moves of at most 5 cm, then down, then a shift onto the moved foot / back onto the stance foot, then 2 s standing.\n"
+    );
     print!("| dx (m) |");
     for o in outwards {
         print!(" outward {o:.2} m |");
@@ -23,8 +25,16 @@ fn main() {
             let cell: Vec<&str> = [true, false]
                 .into_iter()
                 .map(|onto_moved| {
-                    let t = StepTrial { dx, outward, onto_moved };
-                    if step_falls(&model, t, 0.05, 2.0) { "falls" } else { "ok" }
+                    let t = StepTrial {
+                        dx,
+                        outward,
+                        onto_moved,
+                    };
+                    if step_falls(&model, t, 0.05, 2.0) {
+                        "falls"
+                    } else {
+                        "ok"
+                    }
                 })
                 .collect();
             print!(" {} |", cell.join(" / "));

@@ -32,7 +32,9 @@ pub fn step_falls(model: &Model, trial: StepTrial, max_move: f64, hold: f64) -> 
     if run(&mut env, Action::ToLeft) {
         return true;
     }
-    let moves = (trial.dx.abs().max(trial.outward.abs()) / max_move).ceil().max(1.0);
+    let moves = (trial.dx.abs().max(trial.outward.abs()) / max_move)
+        .ceil()
+        .max(1.0);
     for _ in 0..moves as usize {
         // The right foot swings: outward is −y.
         let a = Action::MoveSwing {

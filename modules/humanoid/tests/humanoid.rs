@@ -246,3 +246,29 @@ fn model_kinematics_match_rapier() {
     // rapier works in f32 along a seven-link chain; a frame or sign error would be centimetres.
     assert!(worst < 2e-5, "{worst}");
 }
+
+/// The swing foot's default workspace is where a step can be taken: from its front outer
+/// corner a step succeeds onto either foot; from twice as far ahead the robot falls
+/// (docs/humanoid.md, "Where a step can be taken"; the whole grid:
+/// `cargo run --release -p skyrs-humanoid --example step-workspace`).
+#[test]
+fn steps_succeed_from_the_workspace_corner_and_fall_beyond_it() {
+    use skyrs_humanoid::workspace::{StepTrial, step_falls};
+    let model = Model::bundled();
+    let p = skyrs_humanoid::PrimitiveConfig::default();
+    let (front, outward) = (p.reach_x[1], p.reach_y[1] - 0.16);
+    for onto_moved in [true, false] {
+        let t = StepTrial {
+            dx: front,
+            outward,
+            onto_moved,
+        };
+        assert!(!step_falls(&model, t, 0.05, 1.0), "{t:?} falls");
+    }
+    let beyond = StepTrial {
+        dx: 2.0 * front,
+        outward: 0.0,
+        onto_moved: true,
+    };
+    assert!(step_falls(&model, beyond, 0.05, 1.0), "{beyond:?} stays up");
+}
