@@ -1,14 +1,15 @@
 //! `skyrs`: the command-line program.
 
-mod chart;
 mod children;
 mod cli;
+mod figures;
 mod host;
 mod modules_cmd;
 mod plot_cmd;
 mod report;
 mod results;
 mod run_cmd;
+mod stats;
 mod sweep_cmd;
 
 use clap::Parser;

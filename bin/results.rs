@@ -42,6 +42,105 @@ impl EpisodeTable {
     }
 }
 
+/// The runs of one agent in a sweep, in run order.
+#[derive(Clone, Debug)]
+pub struct AgentRuns {
+    pub name: String,
+    pub runs: Vec<EpisodeTable>,
+}
+
+impl AgentRuns {
+    /// Each run's `column`, empty for a run that did not log it.
+    pub fn column(&self, name: &str) -> Vec<Vec<f64>> {
+        self.runs
+            .iter()
+            .map(|t| t.column(name).unwrap_or_default())
+            .collect()
+    }
+
+    /// Whether this agent is a reference line (MANUAL) rather than a learning method.
+    pub fn is_reference(&self) -> bool {
+        self.name.starts_with("manual")
+    }
+}
+
+/// Every run of a sweep as `aggregate.csv` holds them, agents in order of name. Columns a run
+/// did not log (every field empty) are left out of its table.
+pub fn read_aggregate(path: &Path) -> Result<Vec<AgentRuns>, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
+    let mut lines = text.lines().enumerate();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| format!("`{}` is empty", path.display()))?
+        .1
+        .split(',')
+        .collect();
+    if header.len() < 3 || header[0] != "agent" || header[1] != "run" {
+        return Err(format!(
+            "{}:1: the header does not start with `agent,run,seed`",
+            path.display()
+        ));
+    }
+    // (agent, run) → rows of fields after agent, run, seed.
+    type Rows = Vec<Vec<f64>>;
+    let mut runs: Vec<((String, u64), Rows)> = Vec::new();
+    for (i, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != header.len() {
+            return Err(format!(
+                "{}:{}: {} fields, the header has {}",
+                path.display(),
+                i + 1,
+                f.len(),
+                header.len()
+            ));
+        }
+        let run: u64 = f[1].parse().map_err(|_| {
+            format!(
+                "{}:{}: the run `{}` is not a number",
+                path.display(),
+                i + 1,
+                f[1]
+            )
+        })?;
+        let row = f[3..]
+            .iter()
+            .map(|v| v.parse().unwrap_or(f64::NAN))
+            .collect();
+        let key = (f[0].to_string(), run);
+        match runs.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, rows)) => rows.push(row),
+            None => runs.push((key, vec![row])),
+        }
+    }
+    runs.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut agents: Vec<AgentRuns> = Vec::new();
+    for ((name, _), rows) in runs {
+        let logged: Vec<usize> = (0..header.len() - 3)
+            .filter(|&c| rows.iter().any(|r| !r[c].is_nan()))
+            .collect();
+        let table = EpisodeTable {
+            columns: logged.iter().map(|&c| header[c + 3].to_string()).collect(),
+            rows: rows
+                .iter()
+                .map(|r| logged.iter().map(|&c| r[c]).collect())
+                .collect(),
+        };
+        match agents.last_mut() {
+            Some(a) if a.name == name => a.runs.push(table),
+            _ => agents.push(AgentRuns {
+                name,
+                runs: vec![table],
+            }),
+        }
+    }
+    Ok(agents)
+}
+
 /// Mean and the 95% confidence interval of the mean (Student's t) of `xs`.
 pub fn mean_ci95(xs: &[f64]) -> (f64, f64, f64) {
     let n = xs.len();
@@ -70,6 +169,28 @@ fn t_975(dof: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn aggregate_is_split_by_agent_and_run() {
+        let dir = std::env::temp_dir().join(format!("skyrs-aggregate-read-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("aggregate.csv");
+        // b's run 1 comes before its run 0 and did not log `fell`.
+        std::fs::write(
+            &path,
+            "agent,run,seed,episode,return,fell\nb,1,2,0,5,\nb,0,1,0,1,1\nb,0,1,1,2,0\na,0,1,0,-1,0\n",
+        )
+        .unwrap();
+        let agents = read_aggregate(&path).unwrap();
+        assert_eq!(agents.len(), 2);
+        assert_eq!((agents[0].name.as_str(), agents[0].runs.len()), ("a", 1));
+        assert_eq!(agents[1].column("return"), vec![vec![1.0, 2.0], vec![5.0]]);
+        assert_eq!(agents[1].runs[1].columns, ["episode", "return"]);
+        std::fs::write(&path, "agent,run,seed,return\nb,x,2,0\n").unwrap();
+        let e = read_aggregate(&path).unwrap_err();
+        assert!(e.ends_with(":2: the run `x` is not a number"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn confidence_interval_by_hand() {
