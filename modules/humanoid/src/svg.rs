@@ -153,57 +153,26 @@ pub fn snapshots(model: &Model, snapshots: &[(f64, &[Isometry3<f64>])], spacing:
         let torso_x = poses[0].translation.x;
         let px = |x: f64| x0 + (x - torso_x) * scale;
         let pz = |z: f64| ground - z * scale;
-        // Far leg first (drawn lighter), so the near one is on top.
-        let mut order: Vec<usize> = (0..model.links.len()).collect();
-        order.sort_by(|&a, &b| {
-            let ya = poses[a].translation.y;
-            let yb = poses[b].translation.y;
-            yb.partial_cmp(&ya).unwrap_or(std::cmp::Ordering::Equal)
-        });
-        for l in order {
-            let link = &model.links[l];
-            let far = poses[l].translation.y > poses[0].translation.y + 0.02;
-            let fill = if l == 0 {
-                "#8aa4c8"
-            } else if far {
-                "#c9c9c9"
-            } else {
-                "#9a9a9a"
+        for (l, shade) in side_order(model, poses) {
+            let fill = match shade {
+                Shade::Torso => "#8aa4c8",
+                Shade::Far => "#c9c9c9",
+                Shade::Near => "#9a9a9a",
             };
-            for v in &link.visuals {
-                let pose = poses[l] * v.origin;
-                match v.shape {
-                    Shape::Sphere { radius } => {
+            for v in &model.links[l].visuals {
+                match side_outline(&(poses[l] * v.origin), &v.shape) {
+                    SideOutline::Circle { x, z, r } => {
                         let _ = writeln!(
                             out,
                             r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="{fill}" stroke="#333"/>"##,
-                            px(pose.translation.x),
-                            pz(pose.translation.z),
-                            radius * scale
+                            px(x),
+                            pz(z),
+                            r * scale
                         );
                     }
-                    ref shape => {
-                        let he = match *shape {
-                            Shape::Box { half_extents } => half_extents,
-                            Shape::Capsule {
-                                radius,
-                                half_length,
-                            } => nalgebra::Vector3::new(radius, radius, half_length + radius),
-                            Shape::Cylinder {
-                                radius,
-                                half_length,
-                            } => nalgebra::Vector3::new(radius, radius, half_length),
-                            Shape::Sphere { .. } => unreachable!(),
-                        };
-                        let mut pts = Vec::with_capacity(8);
-                        for sx in [-1.0, 1.0] {
-                            for sy in [-1.0, 1.0] {
-                                for sz in [-1.0, 1.0] {
-                                    let c = pose * Point3::new(sx * he.x, sy * he.y, sz * he.z);
-                                    pts.push((px(c.x), pz(c.z)));
-                                }
-                            }
-                        }
+                    SideOutline::Corners(corners) => {
+                        let mut pts: Vec<(f64, f64)> =
+                            corners.iter().map(|&(x, z)| (px(x), pz(z))).collect();
                         let hull = convex_hull(&mut pts);
                         let mut s = String::new();
                         for (x, y) in hull {
@@ -225,6 +194,127 @@ pub fn snapshots(model: &Model, snapshots: &[(f64, &[Isometry3<f64>])], spacing:
     }
     out.push_str("</svg>\n");
     out
+}
+
+/// How a link is shaded in a side view: the torso, a link on the far side (drawn first and
+/// lighter, so the near leg is on top), or a near one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shade {
+    /// The torso (link 0).
+    Torso,
+    /// A link more than 2 cm beyond the torso, away from the viewer.
+    Far,
+    /// Any other link.
+    Near,
+}
+
+impl Shade {
+    /// The shade's name in snapshots.csv.
+    pub fn name(self) -> &'static str {
+        match self {
+            Shade::Torso => "torso",
+            Shade::Far => "far",
+            Shade::Near => "near",
+        }
+    }
+}
+
+/// The links in drawing order for a side view (looking from −y), with their shades.
+pub fn side_order(model: &Model, poses: &[Isometry3<f64>]) -> Vec<(usize, Shade)> {
+    let mut order: Vec<usize> = (0..model.links.len()).collect();
+    order.sort_by(|&a, &b| {
+        let ya = poses[a].translation.y;
+        let yb = poses[b].translation.y;
+        yb.partial_cmp(&ya).unwrap_or(std::cmp::Ordering::Equal)
+    });
+    order
+        .into_iter()
+        .map(|l| {
+            let shade = if l == 0 {
+                Shade::Torso
+            } else if poses[l].translation.y > poses[0].translation.y + 0.02 {
+                Shade::Far
+            } else {
+                Shade::Near
+            };
+            (l, shade)
+        })
+        .collect()
+}
+
+/// One visual seen from the side, in world metres (x, z): a sphere's circle, or the eight
+/// corners of a box's (a capsule's, a cylinder's bounding box's) projection.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SideOutline {
+    /// A sphere: its centre and radius.
+    Circle {
+        /// Centre, x.
+        x: f64,
+        /// Centre, z.
+        z: f64,
+        /// Radius.
+        r: f64,
+    },
+    /// Any other shape: the projected corners of its (bounding) box, in no particular order.
+    Corners([(f64, f64); 8]),
+}
+
+/// The side view of a visual of `shape` at `pose` (world).
+pub fn side_outline(pose: &Isometry3<f64>, shape: &Shape) -> SideOutline {
+    let he = match *shape {
+        Shape::Sphere { radius } => {
+            return SideOutline::Circle {
+                x: pose.translation.x,
+                z: pose.translation.z,
+                r: radius,
+            };
+        }
+        Shape::Box { half_extents } => half_extents,
+        Shape::Capsule {
+            radius,
+            half_length,
+        } => nalgebra::Vector3::new(radius, radius, half_length + radius),
+        Shape::Cylinder {
+            radius,
+            half_length,
+        } => nalgebra::Vector3::new(radius, radius, half_length),
+    };
+    let mut corners = [(0.0, 0.0); 8];
+    let mut i = 0;
+    for sx in [-1.0, 1.0] {
+        for sy in [-1.0, 1.0] {
+            for sz in [-1.0, 1.0] {
+                let c = pose * Point3::new(sx * he.x, sy * he.y, sz * he.z);
+                corners[i] = (c.x, c.z);
+                i += 1;
+            }
+        }
+    }
+    SideOutline::Corners(corners)
+}
+
+/// The side view of the robot in world metres as CSV rows `LEAD,link,shade,kind,points`
+/// (`lead` is written first in every row, e.g. the episode and time): `kind` is `circle`
+/// (points "x z r") or `polygon` (the convex outline, points "x z x z …"), in drawing order,
+/// so that a plotting program can draw the robot without the model.
+pub fn side_view_rows(model: &Model, lead: &str, poses: &[Isometry3<f64>], out: &mut String) {
+    for (l, shade) in side_order(model, poses) {
+        for v in &model.links[l].visuals {
+            let _ = write!(out, "{lead},{},{},", model.links[l].name, shade.name());
+            match side_outline(&(poses[l] * v.origin), &v.shape) {
+                SideOutline::Circle { x, z, r } => {
+                    let _ = writeln!(out, "circle,{x:.5} {z:.5} {r:.5}");
+                }
+                SideOutline::Corners(corners) => {
+                    let mut pts = corners.to_vec();
+                    let hull = convex_hull(&mut pts);
+                    let points: Vec<String> =
+                        hull.iter().map(|(x, z)| format!("{x:.5} {z:.5}")).collect();
+                    let _ = writeln!(out, "polygon,{}", points.join(" "));
+                }
+            }
+        }
+    }
 }
 
 /// Monotone-chain convex hull of screen points.

@@ -23,7 +23,7 @@ const RETURN: usize = 5;
 pub fn spec() -> ModuleSpec {
     ModuleSpec {
         type_name: "TrajectoryRecorder",
-        doc: "Records the CoM every `every` physics steps and side-view snapshots every `snapshot_interval` s; at the end of an episode writes <prefix>trajectory.csv (time, com_x, com_y, com_z, feet_x, feet_y, rel_x, rel_y: world CoM, midpoint of the soles, CoM relative to it), <prefix>com-trajectory.svg (Fig. 5: the relative CoM in the x-y plane) and <prefix>snapshots.svg (Fig. 6) into the run directory, for the best episode so far, the last one, or every one.",
+        doc: "Records the CoM every `every` physics steps and side-view snapshots every `snapshot_interval` s; at the end of an episode writes <prefix>trajectory.csv (time, com_x, com_y, com_z, feet_x, feet_y, rel_x, rel_y: world CoM, midpoint of the soles, CoM relative to it), <prefix>com-trajectory.svg (Fig. 5: the relative CoM in the x-y plane), <prefix>snapshots.svg (Fig. 6) and <prefix>snapshots.csv (episode, return, time, link, shade, kind, points: the side view of every snapshot in world metres, for `skyrs plot`) into the run directory, for the best episode so far, the last one, or every one.",
         ports: vec![
             PortSpec::slot(
                 "stepped",
@@ -67,7 +67,11 @@ pub fn spec() -> ModuleSpec {
                 1.0,
                 "simulated seconds between snapshots",
             ),
-            ConfigKey::int("max_snapshots", 12, "snapshots per episode at most"),
+            ConfigKey::int(
+                "max_snapshots",
+                12,
+                "snapshots in snapshots.svg at most (snapshots.csv has every one of the episode)",
+            ),
             ConfigKey::real(
                 "spacing",
                 0.6,
@@ -206,7 +210,9 @@ impl TrajectoryRecorder {
         if force_sample || self.steps.is_multiple_of(self.every) {
             self.current.sample(o);
         }
-        if self.current.used_snapshots < self.max_snapshots && o.time >= self.next_snapshot - 1e-9 {
+        // Snapshots are taken over the whole episode: snapshots.csv has them all (a figure
+        // picks some across the episode), snapshots.svg the first `max_snapshots`.
+        if o.time >= self.next_snapshot - 1e-9 {
             self.current.snapshot(o);
             self.next_snapshot += self.snapshot_interval;
         }
@@ -242,10 +248,17 @@ impl TrajectoryRecorder {
             &svg::com_trajectory(&rel, &title),
         )?;
         if let Some(robot) = ctx.input(ROBOT).and_then(|v| v.downcast_ref::<Robot>()) {
-            let snaps: Vec<(f64, &[Isometry3<f64>])> = rec.snapshots[..rec.used_snapshots]
+            let taken = &rec.snapshots[..rec.used_snapshots];
+            let snaps: Vec<(f64, &[Isometry3<f64>])> = taken[..taken.len().min(self.max_snapshots)]
                 .iter()
                 .map(|(t, p)| (*t, p.as_slice()))
                 .collect();
+            let mut rows = String::from("episode,return,time,link,shade,kind,points\n");
+            for (t, poses) in taken {
+                let lead = format!("{},{},{t}", rec.episode, rec.ret);
+                svg::side_view_rows(&robot.model, &lead, poses, &mut rows);
+            }
+            write_file(dir, &format!("{stem}snapshots.csv"), &rows)?;
             write_file(
                 dir,
                 &format!("{stem}snapshots.svg"),
