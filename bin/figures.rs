@@ -469,6 +469,13 @@ impl Snapshots {
         if !lo[0].is_finite() {
             return ([0.0, 0.0], [1.0, 1.0]);
         }
+        // At least 3 m wide (900 px at the largest scale), so that the title fits and a short
+        // walk is seen against the distance a long one covers.
+        let short = 2.8 - (hi[0] - lo[0]);
+        if short > 0.0 {
+            lo[0] -= short / 2.0;
+            hi[0] += short / 2.0;
+        }
         // Room under the ground (z = 0) for two rows of time labels.
         let below = 2.8 * 20.0 / (1900.0 / (hi[0] - lo[0] + 0.2)).min(300.0);
         (

@@ -117,18 +117,23 @@ fn episode_figures(run: &Path, out: &Path) -> Result<Vec<PathBuf>, String> {
         ));
     };
     let fig5 = Trajectory {
-        title: format!("CoM relative to the centre of the feet — {label}{episode}"),
+        title: format!("Fig. 5: CoM relative to the centre of the feet — {label}{episode}"),
         points: x.into_iter().zip(y).collect(),
     };
     let mut written = figures::write_figure(&fig5, &out.join("fig5-com-trajectory"))?;
     if let Some((_, _, all)) = snapshots {
         let chosen = spread(&all, SNAPSHOTS);
-        let interval = match chosen.as_slice() {
-            [a, b, ..] => format!(", every {:.0} s", b.time - a.time),
+        let span = match (chosen.first(), chosen.last()) {
+            (Some(a), Some(b)) => format!(
+                ", {} snapshots over {:.0}–{:.0} s",
+                chosen.len(),
+                a.time,
+                b.time
+            ),
             _ => String::new(),
         };
         let fig6 = Snapshots {
-            title: format!("Side view across the episode — {label}{episode}{interval}"),
+            title: format!("Fig. 6: side view — {label}{episode}{span}"),
             snapshots: chosen,
         };
         written.extend(figures::write_figure(&fig6, &out.join("fig6-snapshots"))?);
