@@ -180,7 +180,9 @@ pub enum SweepBackend {
 pub struct PlotArgs {
     /// A run directory or a sweep directory.
     pub dir: PathBuf,
-    /// A sweep directory of the MANUAL agent's runs (default: DIR/manual if present).
+    /// A sweep directory of the MANUAL agent's runs (run-*/episodes.csv), drawn as the `manual`
+    /// line. Without it, reference lines are the sweep's agents named manual* and the
+    /// manual*-episodes.csv files beside its aggregate.csv.
     #[arg(long, value_name = "DIR")]
     pub manual: Option<PathBuf>,
 }

@@ -356,8 +356,9 @@ fn fig4(
         series,
         horizontal: reference_lines(references),
         vertical: vec![],
-        // The curves start low and rise; the upper left stays empty.
-        legend: SeriesLabelPosition::UpperLeft,
+        // The curves start low and rise, the reference lines are high: the middle of the
+        // left stays empty.
+        legend: SeriesLabelPosition::MiddleLeft,
     };
     figures::write_figure(&chart, &dir.join("fig4-learning-curves"))
 }
