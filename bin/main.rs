@@ -1,9 +1,9 @@
 //! `skyrs`: the command-line program.
 
-mod chart;
 mod children;
 mod cli;
 mod decisions_cmd;
+mod figures;
 mod host;
 mod modules_cmd;
 mod plot_cmd;
@@ -11,6 +11,7 @@ mod report;
 mod results;
 mod run_cmd;
 mod run_summary;
+mod stats;
 mod sweep_cmd;
 
 use clap::Parser;
