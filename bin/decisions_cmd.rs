@@ -156,10 +156,15 @@ fn summary(decisions: &[Decision]) -> String {
             }
         }
         let reward: f64 = ds.iter().map(|d| d.reward).sum();
-        let end = ds
-            .last()
-            .and_then(|d| d.end.as_deref())
-            .unwrap_or("(not logged)");
+        // How the episode ended, and during which choice (a fall's culprit).
+        let end = match ds.last() {
+            Some(d) if d.end.is_some() => format!(
+                "{} during {what} {}",
+                d.end.as_deref().unwrap_or_default(),
+                key(d.action.space, d.action.index)
+            ),
+            _ => "(not logged)".to_string(),
+        };
         let _ = write!(
             out,
             "| {} | {} | {reward:.1} | {end} |",
@@ -183,6 +188,24 @@ fn summary(decisions: &[Decision]) -> String {
             }
         }
         out.push('\n');
+    }
+    let mut ends: BTreeMap<(String, usize), usize> = BTreeMap::new();
+    for ds in episodes.values() {
+        if let Some(d) = ds.last()
+            && let Some(end) = &d.end
+        {
+            *ends
+                .entry((end.clone(), key(d.action.space, d.action.index)))
+                .or_default() += 1;
+        }
+    }
+    let _ = writeln!(
+        out,
+        "\nHow the {} logged episodes ended:\n\n| end | during {what} | episodes |\n|---|---|---|",
+        episodes.len()
+    );
+    for ((end, p), n) in &ends {
+        let _ = writeln!(out, "| {end} | {p} | {n} |");
     }
     let _ = writeln!(
         out,
@@ -282,9 +305,10 @@ mod tests {
             .collect();
         let s = summary(&ds);
         let row = s.lines().find(|l| l.starts_with("| 1 |")).unwrap();
+        assert!(s.contains("| terminal | 2 | 1 |"), "{s}");
         assert_eq!(
             row,
-            "| 1 | 2 | -1.0 | terminal | 0/2 | 0.050 | -4.00 | 2/2 | 0.950 | -2.00 |"
+            "| 1 | 2 | -1.0 | terminal during sub-space 2 | 0/2 | 0.050 | -4.00 | 2/2 | 0.950 | -2.00 |"
         );
         let t = episode_table(&ds, 1).unwrap();
         assert!(t.contains("| 2 | 0.50 | (1.000) | 2:0 () | -1.000 | 1: 1.0e-4 (-4.00), 2: 1.000 (-2.00) | -0.500 | terminal |"), "{t}");
