@@ -85,7 +85,8 @@ pub struct RunArgs {
     /// Run the learned policy: no exploration, no learning.
     #[arg(long, conflicts_with = "resume")]
     pub greedy: bool,
-    /// Write checkpoint.json after every N episodes [default: 1, or the resumed run's].
+    /// Write the checkpoint after every N episodes [default: at most every 5 s of wall time,
+    /// after the first and before the last episode, and on Ctrl-C; or the resumed run's].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     pub checkpoint_every: Option<u64>,
 }

@@ -9,6 +9,7 @@ mod plot_cmd;
 mod report;
 mod results;
 mod run_cmd;
+mod run_dir;
 mod sweep_cmd;
 
 use clap::Parser;

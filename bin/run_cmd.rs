@@ -6,7 +6,9 @@ use crate::{ExitCode, host};
 use indicatif::{ProgressBar, ProgressStyle};
 use skyrs_api::{ErrorKind, ModuleError, RunInfo};
 use skyrs_framework::output::write_atomic;
-use skyrs_framework::runtime::{Boundary, Checkpoint, Params};
+use skyrs_framework::runtime::{
+    Boundary, CHECKPOINT_FILE, CHECKPOINT_JSON_FILE, Cadence, Checkpoint, CheckpointError, Params,
+};
 use skyrs_framework::{Agent, Outcome, Runtime, RuntimeError};
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
@@ -31,12 +33,10 @@ struct Settings {
     greedy: bool,
     #[serde(default)]
     load: Option<PathBuf>,
-    #[serde(default = "one")]
-    checkpoint_every: u64,
-}
-
-fn one() -> u64 {
-    1
+    /// `--checkpoint-every`; none: by wall time ([`Cadence`]). A `run.json` of an earlier
+    /// skyrs records 1 (its default).
+    #[serde(default)]
+    checkpoint_every: Option<u64>,
 }
 
 impl Settings {
@@ -78,6 +78,8 @@ struct Prepared {
     out_dir: PathBuf,
     /// The episode the run starts with (0, or the checkpoint's).
     first_episode: u64,
+    /// The episodes the run ends after, if known.
+    episodes_total: Option<u64>,
 }
 
 fn prepare_fresh(args: &RunArgs) -> Result<Prepared, Refused> {
@@ -97,9 +99,12 @@ fn prepare_fresh(args: &RunArgs) -> Result<Prepared, Refused> {
         path: load.path.clone(),
         greedy: args.greedy,
         load: args.load.clone(),
-        checkpoint_every: args.checkpoint_every.unwrap_or(1),
+        checkpoint_every: args.checkpoint_every,
     };
     let out_dir = prepare_run_dir(args.out.as_deref(), &load)?;
+    crate::run_dir::lock(&out_dir).map_err(Refused)?;
+    crate::run_dir::check_reuse(&out_dir, &serde_json::to_value(&settings).expect("json"))
+        .map_err(Refused)?;
     write_run_info(&out_dir, &settings, &agent.program.to_script()).map_err(|e| {
         Refused(format!(
             "error: cannot write the run directory `{}`: {e}",
@@ -107,8 +112,10 @@ fn prepare_fresh(args: &RunArgs) -> Result<Prepared, Refused> {
         ))
     })?;
     // A stale checkpoint in a reused `--out` folder must not be resumed with this run's logs.
-    let _ = std::fs::remove_file(out_dir.join("checkpoint.json"));
+    let _ = std::fs::remove_file(out_dir.join(CHECKPOINT_FILE));
+    let _ = std::fs::remove_file(out_dir.join(CHECKPOINT_JSON_FILE));
     let manager = manager_of(&agent);
+    let episodes_total = episodes_total(&agent, &settings);
     let mut runtime = agent.into_runtime(run_info(&settings, &out_dir));
     if let (Some(params), Some(file)) = (params, &args.load) {
         let missing = params
@@ -127,10 +134,14 @@ fn prepare_fresh(args: &RunArgs) -> Result<Prepared, Refused> {
         settings,
         out_dir,
         first_episode: 0,
+        episodes_total,
     })
 }
 
 fn prepare_resume(args: &RunArgs, dir: &Path) -> Result<Prepared, Refused> {
+    if dir.join("run.json").exists() {
+        crate::run_dir::lock(dir).map_err(Refused)?;
+    }
     let read = |name: &str| {
         std::fs::read_to_string(dir.join(name)).map_err(|e| {
             Refused(format!(
@@ -146,68 +157,71 @@ fn prepare_resume(args: &RunArgs, dir: &Path) -> Result<Prepared, Refused> {
         ))
     })?;
     if let Some(n) = args.checkpoint_every {
-        settings.checkpoint_every = n;
+        settings.checkpoint_every = Some(n);
     }
     let resolved = read("agent.resolved")?;
-    let checkpoint_text = std::fs::read_to_string(dir.join("checkpoint.json")).map_err(|e| {
-        Refused(format!(
-            "error: no checkpoint in `{}` ({e})\n  = note: a run writes its first checkpoint when its first episode ends; start it again instead",
-            dir.display()
-        ))
+    let checkpoint = Checkpoint::read_dir(dir).map_err(|e| match e {
+        CheckpointError::Missing(m) => Refused(format!(
+            "error: {m}\n  = note: a run writes its first checkpoint when its first episode ends; start it again instead"
+        )),
+        CheckpointError::Corrupt(m) => Refused(format!(
+            "error: the checkpoint is unusable: {m}\n  = hint: the run cannot be resumed from it; start it again (with another --out to keep this directory)"
+        )),
     })?;
-    let checkpoint = Checkpoint::from_json(&checkpoint_text).map_err(|e| {
-        Refused(format!(
-            "error: `{}`: {e}",
-            dir.join("checkpoint.json").display()
-        ))
-    })?;
-    if let Some(total) = args.episodes {
-        extend_to(&mut settings, total, checkpoint.episode, dir)?;
+    if let Some(total) = args.episodes
+        && total <= checkpoint.episode
+    {
+        return Err(Refused(format!(
+            "error: `--episodes {total}`: the checkpoint in `{}` is already after {} episode(s)\n  = hint: give more than {} episodes to continue the run",
+            dir.display(),
+            checkpoint.episode,
+            checkpoint.episode
+        )));
     }
-    remove_stale_temporaries(dir);
+    // `--resume DIR --episodes TOTAL`: the resumed run goes on to `TOTAL` episodes, also past
+    // the count it was started with (a finished run is extended). Nothing in a run depends on
+    // its episode count but the point where it stops, so the extended run is byte for byte the
+    // run that was started with `TOTAL`. `run.json` records the new count before the run
+    // starts (once the checkpoint is accepted), so that a resume of an interrupted extension
+    // keeps it.
+    let extended = args
+        .episodes
+        .filter(|&total| settings.episodes != Some(total));
+    if let Some(total) = extended {
+        settings.episodes = Some(total);
+    }
     // The resolved text is the agent the run really ran (includes, composites and overrides
     // applied), whatever happened to the original file since.
     let mut load = settings.load_args();
     load.set.clear();
     let agent = host::load_text(&load, &resolved).map_err(|f| Refused(f.render()))?;
     let manager = manager_of(&agent);
+    let episodes_total = episodes_total(&agent, &settings);
+    // Restored (and so checked whole, module by module) before anything in the directory
+    // changes: a refused checkpoint leaves the run as it was.
     let mut runtime = agent.into_runtime(run_info(&settings, dir));
     checkpoint.restore(&mut runtime).map_err(|e| {
         Refused(format!(
-            "error: cannot resume from `{}`: {e}",
-            dir.join("checkpoint.json").display()
+            "error: cannot resume from the checkpoint in `{}`: {e}",
+            dir.display()
         ))
     })?;
+    if extended.is_some() {
+        write_settings(dir, &settings).map_err(|e| {
+            Refused(format!(
+                "error: cannot update `{}`: {e}",
+                dir.join("run.json").display()
+            ))
+        })?;
+    }
+    remove_stale_temporaries(dir);
     Ok(Prepared {
         runtime,
         manager,
         settings,
         out_dir: dir.to_path_buf(),
         first_episode: checkpoint.episode,
-    })
-}
-
-/// `--resume DIR --episodes TOTAL`: the resumed run goes on to `TOTAL` episodes, also past the
-/// count it was started with (a finished run is extended). Nothing in a run depends on its
-/// episode count but the point where it stops, so the extended run is byte for byte the run
-/// that was started with `TOTAL`. `run.json` records the new count first, so that a resume of
-/// an interrupted extension keeps it.
-fn extend_to(settings: &mut Settings, total: u64, done: u64, dir: &Path) -> Result<(), Refused> {
-    if total <= done {
-        return Err(Refused(format!(
-            "error: `--episodes {total}`: the checkpoint in `{}` is already after {done} episode(s)\n  = hint: give more than {done} episodes to continue the run",
-            dir.display()
-        )));
-    }
-    if settings.episodes == Some(total) {
-        return Ok(());
-    }
-    settings.episodes = Some(total);
-    write_settings(dir, settings).map_err(|e| {
-        Refused(format!(
-            "error: cannot update `{}`: {e}",
-            dir.join("run.json").display()
-        ))
+        episodes_total,
     })
 }
 
@@ -237,6 +251,20 @@ fn run_info(settings: &Settings, out_dir: &Path) -> RunInfo {
     }
 }
 
+/// The episodes a run ends after: `--episodes`, or its learning manager's configured count.
+fn episodes_total(agent: &Agent, settings: &Settings) -> Option<u64> {
+    settings.episodes.or_else(|| {
+        let g = &agent.graph.graph;
+        g.node_indices()
+            .map(|i| &g[i])
+            .find(|n| n.spec.type_name == MANAGER_TYPE)
+            .and_then(|n| match n.config.get("episodes") {
+                Some(skyrs_api::ConfigValue::Int(e)) => u64::try_from(*e).ok(),
+                _ => None,
+            })
+    })
+}
+
 /// The first learning manager: its `episode_start` events are the episode boundaries.
 fn manager_of(agent: &Agent) -> Option<String> {
     let g = &agent.graph.graph;
@@ -262,15 +290,16 @@ fn remove_stale_temporaries(dir: &Path) {
 /// What the boundary hook keeps track of.
 struct Checkpoints {
     dir: PathBuf,
-    every: u64,
+    cadence: Cadence,
     first_episode: u64,
+    /// The episodes the run ends after, if known (the last boundary always writes).
+    total: Option<u64>,
     /// The episode in progress (the last boundary's).
     episode: u64,
     /// Episodes finished as of the checkpoint on disk, if any was written.
     written: Option<u64>,
-    /// The last boundary's state when it was not written (`--checkpoint-every` > 1), for an
-    /// interrupt or a failure to write.
-    pending: Option<Checkpoint>,
+    /// When the checkpoint on disk was written, or the run started.
+    last_write: Instant,
     warned_unclean: bool,
     last_sync: Option<Instant>,
     /// The checkpoint on disk was written without syncing.
@@ -327,52 +356,52 @@ impl Checkpoints {
             }
             return Ok(());
         }
-        let checkpoint = Checkpoint::capture(episode, b.modules());
-        if episode.is_multiple_of(self.every) {
+        let due = b.interrupted
+            || self.cadence.due(
+                episode,
+                self.first_episode,
+                self.total,
+                self.last_write.elapsed(),
+            );
+        if due {
+            let checkpoint = Checkpoint::capture(episode, b.modules());
             self.write(&checkpoint).map_err(|e| RuntimeError {
                 module: "checkpoint".into(),
                 port: "write".into(),
                 error: ModuleError::new(e),
             })?;
-            self.pending = None;
-        } else {
-            self.pending = Some(checkpoint);
         }
         Ok(())
     }
 
     fn write(&mut self, checkpoint: &Checkpoint) -> Result<(), String> {
-        let path = self.dir.join("checkpoint.json");
+        let path = self.dir.join(CHECKPOINT_FILE);
         // Write-then-rename survives a killed process either way; syncing (which takes
         // milliseconds, longer than a maze episode) is what survives a power cut, so it is
         // done at most every SYNC_INTERVAL and for the last checkpoint of a run.
         let sync = self.last_sync.is_none_or(|t| t.elapsed() >= SYNC_INTERVAL);
-        replace_file(&path, checkpoint.to_json().as_bytes(), sync)
+        replace_file(&path, &checkpoint.to_bytes(), sync)
             .map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
         if sync {
             self.last_sync = Some(Instant::now());
         }
         self.written = Some(checkpoint.episode);
+        self.last_write = Instant::now();
         self.unsynced = !sync;
         Ok(())
     }
 
-    /// At the end of a run: writes the last boundary's state if it is newer than the file (on
-    /// an interrupt or a failure), and makes the file durable.
+    /// At the end of a run: makes the checkpoint on disk durable.
     fn flush(&mut self) -> Result<(), String> {
-        self.last_sync = None;
-        match self.pending.take() {
-            Some(c) => self.write(&c),
-            None if self.unsynced => {
-                let path = self.dir.join("checkpoint.json");
-                std::fs::File::open(&path)
-                    .and_then(|f| f.sync_all())
-                    .map_err(|e| format!("cannot sync `{}`: {e}", path.display()))?;
-                self.unsynced = false;
-                Ok(())
-            }
-            None => Ok(()),
+        if !self.unsynced {
+            return Ok(());
         }
+        let path = self.dir.join(CHECKPOINT_FILE);
+        std::fs::File::open(&path)
+            .and_then(|f| f.sync_all())
+            .map_err(|e| format!("cannot sync `{}`: {e}", path.display()))?;
+        self.unsynced = false;
+        Ok(())
     }
 }
 
@@ -383,14 +412,16 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
         settings,
         out_dir,
         first_episode,
+        episodes_total,
     } = p;
     let checkpoints = Rc::new(RefCell::new(Checkpoints {
         dir: out_dir.clone(),
-        every: settings.checkpoint_every,
+        cadence: Cadence::from_count(settings.checkpoint_every),
         first_episode,
+        total: episodes_total,
         episode: first_episode,
         written: (first_episode > 0).then_some(first_episode),
-        pending: None,
+        last_write: Instant::now(),
         warned_unclean: false,
         last_sync: None,
         unsynced: false,
@@ -403,6 +434,8 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
                     hook.borrow_mut().at_boundary(b)
                 })
                 .expect("a LearningManager has an episode_start signal");
+            // Ctrl-C then ends the episode in progress and checkpoints there.
+            runtime.finish_episode_on_interrupt();
         }
         None => eprintln!(
             "note: the agent has no {MANAGER_TYPE}, so the run has no episode boundaries and writes no checkpoints"
@@ -429,7 +462,7 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
     let kept = || match checkpoints.written {
         Some(n) => format!(
             "the checkpoint after {n} episode(s) is in {}",
-            out_dir.join("checkpoint.json").display()
+            out_dir.join(CHECKPOINT_FILE).display()
         ),
         None => "no checkpoint was written".to_string(),
     };

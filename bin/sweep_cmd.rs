@@ -27,6 +27,7 @@ use crate::cli::{SweepArgs, SweepBackend};
 use crate::results::{EpisodeTable, mean_ci95};
 use crate::{ExitCode, plot_cmd, run_cmd};
 use skyrs_framework::output::write_atomic;
+use skyrs_framework::runtime::Checkpoint;
 use std::collections::VecDeque;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -535,7 +536,7 @@ pub fn run_state(entry: &Entry) -> RunState {
         RunState::Done
     } else if let Ok(why) = std::fs::read_to_string(entry.dir.join("failed")) {
         RunState::Failed(why.trim().to_string())
-    } else if entry.dir.join("checkpoint.json").exists() {
+    } else if Checkpoint::exists_in(&entry.dir) {
         RunState::Incomplete
     } else {
         RunState::Missing
@@ -608,14 +609,14 @@ pub enum Ran {
 /// count (`skyrs run --resume DIR --episodes E`), finished or not.
 pub fn run_entry(entry: &Entry, settings: &RunSettings) -> Result<Ran, String> {
     let done_marker = entry.dir.join("done");
-    let checkpoint = entry.dir.join("checkpoint.json");
+    let checkpointed = Checkpoint::exists_in(&entry.dir);
     // Only a sweep that asks for a count compares it with the run's. A run started without
     // `--episodes` ran its agent's own count: the episodes it logged.
     let recorded = settings.episodes.and_then(|_| {
         run_cmd::recorded_episodes(&entry.dir).or_else(|| logged_episodes(&entry.dir))
     });
     let extend_to = match (settings.episodes, recorded) {
-        (Some(wanted), Some(had)) if wanted > had && checkpoint.exists() => Some(wanted),
+        (Some(wanted), Some(had)) if wanted > had && checkpointed => Some(wanted),
         _ => None,
     };
     if done_marker.exists() {
@@ -629,7 +630,7 @@ pub fn run_entry(entry: &Entry, settings: &RunSettings) -> Result<Ran, String> {
     let _ = std::fs::remove_file(&failed_marker);
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let mut cmd = Command::new(exe);
-    if checkpoint.exists() {
+    if checkpointed {
         cmd.args(["run", "--quiet", "--resume"]).arg(&entry.dir);
         if let Some(e) = extend_to {
             cmd.args(["--episodes", &e.to_string()]);

@@ -15,7 +15,7 @@ pub use config::{
 };
 pub use module::{
     BuildArgs, Context, ErrorKind, Factory, Module, ModuleError, ModuleSpec, ModuleType, Progress,
-    RunInfo, SharedFactory,
+    RUN_FILES, RunInfo, SharedFactory, check_run_file_name,
 };
 pub use port::{PortKind, PortSpec};
 pub use registry::Registry;

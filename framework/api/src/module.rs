@@ -91,6 +91,53 @@ pub struct RunInfo {
     pub greedy: bool,
 }
 
+/// The files of a run directory that the run itself writes (`skyrs run`, `skyrs sweep`): no
+/// module may write a file of these names.
+pub const RUN_FILES: &[&str] = &[
+    "run.json",
+    "run.lock",
+    "agent.resolved",
+    "checkpoint.bin",
+    "checkpoint.json",
+    "params.json",
+    "learning-curve.svg",
+    "stderr.log",
+    "done",
+    "failed",
+];
+
+/// Checks that `name` (a module's config value) names a file directly inside the run
+/// directory: a plain file name, not a path (no `/`, `\`, `..`, absolute or drive path), not
+/// hidden (temporary files of atomic writes start with `.`), and none of [`RUN_FILES`].
+/// Modules call it when they are built, so that `skyrs check` refuses such a name at its
+/// config value.
+pub fn check_run_file_name(name: &str) -> Result<(), String> {
+    if name.is_empty() {
+        return Err("must be a non-empty file name".into());
+    }
+    if name.contains(['/', '\\']) || std::path::Path::new(name).is_absolute() {
+        return Err(format!(
+            "`{name}` is a path; a module writes only inside its run directory, so give a plain file name"
+        ));
+    }
+    if name.starts_with('.') {
+        return Err(format!(
+            "`{name}` starts with `.`; hidden names (and `..`) are kept for the run's temporary files"
+        ));
+    }
+    if name.contains(['\0', ':']) || name.chars().any(char::is_control) {
+        return Err(format!(
+            "`{name}` holds a character not allowed in a file name"
+        ));
+    }
+    if RUN_FILES.contains(&name) {
+        return Err(format!(
+            "`{name}` is a file the run itself writes; choose another name"
+        ));
+    }
+    Ok(())
+}
+
 /// A module's window onto the running graph. Port arguments are indices into the module's
 /// `ModuleSpec::ports`.
 pub trait Context {

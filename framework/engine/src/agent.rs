@@ -2,10 +2,13 @@
 
 use crate::diag::{Diagnostic, SourceMap, suggestion_hint};
 use crate::graph::Graph;
-use crate::graph::build::{build_graph, no_such_port};
+use crate::graph::build::{
+    build_graph, check_connection, check_exports, check_given_keys, exports_by_module, no_such_port,
+};
 use crate::runtime::{Plan, Runtime};
 use crate::script::resolve::{LoadDecl, Program, SearchPath, resolve_agent, resolve_text};
-use skyrs_api::{Module, Registry, RunInfo};
+use skyrs_api::{Module, ModuleSpec, Registry, RunInfo};
+use std::collections::HashMap;
 use std::path::Path;
 
 /// Turns `load "name"` statements into registered module types.
@@ -152,11 +155,16 @@ fn load(
     }
 }
 
-/// The modules and connections of never-instantiated composites: every type registered, every
-/// connected port declared by its type.
+/// The modules, connections and exports of never-instantiated composites, checked as fully as
+/// those of used ones except for what only a use decides (required config keys and ports,
+/// arity): every type registered, every given config key known and of its type, every export
+/// and every connected port declared by its type, every connection of matching kinds and types.
 fn check_unused(program: &Program, registry: &Registry) -> Result<(), Diagnostic> {
+    let exports = exports_by_module(&program.unused_exports);
+    let mut specs: HashMap<&str, &ModuleSpec> =
+        HashMap::with_capacity(program.unused_modules.len());
     for m in &program.unused_modules {
-        if registry.get(&m.ty.text).is_none() {
+        let Some(ty) = registry.get(&m.ty.text) else {
             return Err(Diagnostic::at(
                 m.ty.span,
                 format!(
@@ -169,17 +177,41 @@ fn check_unused(program: &Program, registry: &Registry) -> Result<(), Diagnostic
                 registry.names(),
                 "`skyrs modules` lists every module type (a plugin's types need `load \"PLUGIN\"` first)",
             )));
-        }
+        };
+        check_exports(
+            exports.get(m.name.as_str()).map_or(&[], Vec::as_slice),
+            m,
+            &ty.spec,
+        )?;
+        check_given_keys(m, &ty.spec)?;
+        specs.insert(&m.name, &ty.spec);
     }
     for c in &program.unused_connections {
+        let mut ends: Vec<Vec<&skyrs_api::PortSpec>> = Vec::with_capacity(2);
         for end in [&c.from, &c.to] {
-            let Some(decl) = program.unused_modules.iter().find(|m| m.name == end.module) else {
+            let Some(spec) = specs.get(end.module.as_str()) else {
                 continue;
             };
-            let spec = &registry.get(&decl.ty.text).expect("checked above").spec;
-            if spec.port_index(&end.port).is_none() {
-                return Err(no_such_port(end, &decl.ty.text, spec));
+            // A module may declare a signal and an out of one name: all of them, as the graph
+            // builder chooses between them.
+            let named: Vec<_> = spec.ports.iter().filter(|p| p.name == end.port).collect();
+            if named.is_empty() {
+                let ty = program
+                    .unused_modules
+                    .iter()
+                    .find(|m| m.name == end.module)
+                    .map_or("", |m| m.ty.text.as_str());
+                return Err(no_such_port(end, ty, spec));
             }
+            ends.push(named);
+        }
+        if let [from, to] = &ends[..] {
+            let pair = from
+                .iter()
+                .flat_map(|f| to.iter().map(move |t| (*f, *t)))
+                .find(|(f, t)| f.kind.sink_kind() == Some(t.kind));
+            let (f, t) = pair.unwrap_or((from[0], to[0]));
+            check_connection(f, t, c)?;
         }
     }
     Ok(())

@@ -311,7 +311,7 @@ impl DylibLoader {
         // Rust emits. That the file is a skyrs plugin at all is checked next.
         let library = unsafe { Library::new(&canonical) }.map_err(|e| PluginError::Open {
             path: canonical.clone(),
-            message: e.to_string(),
+            message: with_sources(&e),
         })?;
         check_abi(&library, &canonical)?;
         // SAFETY: the checks above established that the plugin was built by the same compiler
@@ -536,6 +536,22 @@ pub fn plugin_types<'r>(registry: &'r Registry, plugin: &LoadedPlugin) -> Vec<&'
         .iter()
         .filter_map(|t| registry.get(t))
         .collect()
+}
+
+/// An error's message followed by its sources': libloading says only "dlopen failed" and keeps
+/// the system's reason (missing file, wrong architecture, undefined symbol) as the source.
+fn with_sources(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        let more = s.to_string();
+        if !text.contains(&more) {
+            text.push_str(": ");
+            text.push_str(&more);
+        }
+        source = s.source();
+    }
+    text
 }
 
 #[cfg(test)]

@@ -53,6 +53,7 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         names: Vec<String>,
     }
     let cfg: Cfg = args.config.deserialize()?;
+    skyrs_api::check_run_file_name(&cfg.file).map_err(|e| ConfigError::at("file", e))?;
     Ok(Box::new(ActionLogger {
         file: cfg.file,
         names: cfg.names,
@@ -140,7 +141,7 @@ impl Module for ActionLogger {
     }
 
     fn load_state(&mut self, state: &serde_json::Value) -> Result<(), ModuleError> {
-        self.resume_len = state["bytes"].as_u64();
+        self.resume_len = crate::csv_file::checkpointed_len(state)?;
         Ok(())
     }
 }

@@ -46,6 +46,23 @@ impl CsvFile {
                 path.display()
             )));
         }
+        // The checkpoint was taken between whole lines: a length inside a line means the file
+        // is not the one the checkpoint describes, and cutting there would leave half a line.
+        if len > 0 {
+            use std::io::{Read, Seek, SeekFrom};
+            let mut last = [0u8; 1];
+            let mut reader = File::open(path).map_err(|e| open_error(path, e))?;
+            reader
+                .seek(SeekFrom::Start(len - 1))
+                .and_then(|_| reader.read_exact(&mut last))
+                .map_err(|e| open_error(path, e))?;
+            if last[0] != b'\n' {
+                return Err(ModuleError::new(format!(
+                    "`{}` does not end a line at byte {len}, where the checkpoint says it ended; it is not the file the checkpoint was taken with",
+                    path.display()
+                )));
+            }
+        }
         file.set_len(len).map_err(|e| open_error(path, e))?;
         Ok(Self {
             path: path.to_path_buf(),
@@ -81,6 +98,20 @@ impl CsvFile {
             })?;
         self.len += self.line.len() as u64;
         Ok(())
+    }
+}
+
+/// The file length a logger's checkpoint state holds under `bytes`: a byte count, or null for
+/// a run without a run directory. Anything else (a negative or fractional number, text) is
+/// refused, naming the field.
+pub fn checkpointed_len(state: &serde_json::Value) -> Result<Option<u64>, ModuleError> {
+    match &state["bytes"] {
+        serde_json::Value::Null => Ok(None),
+        v => v.as_u64().map(Some).ok_or_else(|| {
+            ModuleError::new(format!(
+                "bad checkpoint: `bytes` is {v}, not a file length (a whole number of bytes, 0 or more)"
+            ))
+        }),
     }
 }
 

@@ -57,9 +57,10 @@ pub fn spec() -> ModuleSpec {
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
     let file = match args.config.get("file") {
-        Some(skyrs_api::ConfigValue::Str(s)) if !s.is_empty() => s.clone(),
+        Some(skyrs_api::ConfigValue::Str(s)) => s.clone(),
         _ => return Err(ConfigError::at("file", "must be a non-empty file name")),
     };
+    skyrs_api::check_run_file_name(&file).map_err(|e| ConfigError::at("file", e))?;
     Ok(Box::new(EpisodeLogger {
         file_name: file,
         csv: None,
@@ -158,8 +159,17 @@ impl Module for EpisodeLogger {
     }
 
     fn load_state(&mut self, state: &serde_json::Value) -> Result<(), ModuleError> {
-        self.rows = state["rows"].as_u64().unwrap_or(0);
-        self.resume_len = state["bytes"].as_u64();
+        // A length that is not a byte count must not be read as "no file" (which would start
+        // the file afresh and lose every line before the checkpoint).
+        let rows = state["rows"].as_u64().ok_or_else(|| {
+            ModuleError::new(format!(
+                "bad checkpoint: `rows` is {}, not a count of lines",
+                state["rows"]
+            ))
+        })?;
+        let bytes = crate::csv_file::checkpointed_len(state)?;
+        self.rows = rows;
+        self.resume_len = bytes;
         Ok(())
     }
 }

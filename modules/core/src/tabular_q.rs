@@ -356,14 +356,55 @@ impl Module for TabularQ {
     }
 
     fn load_state(&mut self, state: &serde_json::Value) -> Result<(), ModuleError> {
-        let bad = |e: serde_json::Error| ModuleError::new(format!("bad checkpoint: {e}"));
-        self.table.q = serde_json::from_value(state["q"].clone()).map_err(bad)?;
-        self.table.trace = serde_json::from_value(state["trace"].clone()).map_err(bad)?;
-        let rng: RngState = serde_json::from_value(state["rng"].clone()).map_err(bad)?;
+        // Everything is read and checked against the configured table before anything is
+        // set: a table of another size would index out of bounds in the first update.
+        let field = |name: &str, e: serde_json::Error| {
+            ModuleError::new(format!("bad checkpoint: `{name}`: {e}"))
+        };
+        let q: Vec<f64> = serde_json::from_value(state["q"].clone()).map_err(|e| field("q", e))?;
+        let trace: Vec<f64> =
+            serde_json::from_value(state["trace"].clone()).map_err(|e| field("trace", e))?;
+        let rng: RngState =
+            serde_json::from_value(state["rng"].clone()).map_err(|e| field("rng", e))?;
+        let pending: Option<(usize, usize)> =
+            serde_json::from_value(state["pending"].clone()).map_err(|e| field("pending", e))?;
+        let size = self.table.q.len();
+        for (name, len) in [("q", q.len()), ("trace", trace.len())] {
+            if len != size {
+                return Err(ModuleError::new(format!(
+                    "bad checkpoint: `{name}` has {len} entries, but the table has {size} ({} states x {} actions)",
+                    self.table.states, self.table.actions
+                )));
+            }
+        }
+        if let Some((x, u)) = pending
+            && (x >= self.table.states || u >= self.table.actions)
+        {
+            return Err(ModuleError::new(format!(
+                "bad checkpoint: `pending` is state {x}, action {u}, outside the table ({} states x {} actions)",
+                self.table.states, self.table.actions
+            )));
+        }
+        let reward = match &state["reward"] {
+            serde_json::Value::Null => 0.0,
+            v => v.as_f64().ok_or_else(|| {
+                ModuleError::new(format!("bad checkpoint: `reward` is {v}, not a number"))
+            })?,
+        };
+        let episode = match &state["episode"] {
+            serde_json::Value::Null => 0,
+            v => v.as_u64().ok_or_else(|| {
+                ModuleError::new(format!(
+                    "bad checkpoint: `episode` is {v}, not an episode count"
+                ))
+            })?,
+        };
+        self.table.q = q;
+        self.table.trace = trace;
         self.rng = rng.restore();
-        self.pending = serde_json::from_value(state["pending"].clone()).map_err(bad)?;
-        self.reward = state["reward"].as_f64().unwrap_or(0.0);
-        self.episode = state["episode"].as_u64().unwrap_or(0);
+        self.pending = pending;
+        self.reward = reward;
+        self.episode = episode;
         Ok(())
     }
 }

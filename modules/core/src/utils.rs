@@ -66,7 +66,12 @@ impl Module for Counter {
         Some(serde_json::json!({ "count": self.count }))
     }
     fn load_state(&mut self, state: &serde_json::Value) -> Result<(), ModuleError> {
-        self.count = state["count"].as_i64().unwrap_or(0);
+        self.count = state["count"].as_i64().ok_or_else(|| {
+            ModuleError::new(format!(
+                "bad checkpoint: `count` is {}, not an integer",
+                state["count"]
+            ))
+        })?;
         Ok(())
     }
 }

@@ -322,15 +322,36 @@ impl Module for FqiModule {
 
     fn load_state(&mut self, state: &serde_json::Value) -> Result<(), ModuleError> {
         let bad = |e: serde_json::Error| ModuleError::new(format!("bad checkpoint: {e}"));
-        self.episodes = serde_json::from_value(state["episodes"].clone()).map_err(bad)?;
-        self.iterations = serde_json::from_value(state["iterations"].clone()).map_err(bad)?;
+        let episodes = serde_json::from_value(state["episodes"].clone()).map_err(bad)?;
+        let iterations = serde_json::from_value(state["iterations"].clone()).map_err(bad)?;
         let best: Vec<serde_json::Value> =
             serde_json::from_value(state["best"].clone()).map_err(bad)?;
-        self.fqi.best = best
+        let best: Vec<Episode> = best
             .iter()
             .map(episode_from_json)
             .collect::<Result<_, _>>()
             .map_err(bad)?;
+        // A sample pointing past its episode's states would index out of bounds in the fit.
+        if best.len() > self.fqi.top_episodes {
+            return Err(ModuleError::new(format!(
+                "bad checkpoint: `best` holds {} episodes, more than `top_episodes` = {}",
+                best.len(),
+                self.fqi.top_episodes
+            )));
+        }
+        for (e, episode) in best.iter().enumerate() {
+            let n = episode.states.len();
+            for (i, sample) in episode.samples.iter().enumerate() {
+                if sample.x >= n || sample.next.is_some_and(|next| next >= n) {
+                    return Err(ModuleError::new(format!(
+                        "bad checkpoint: `best[{e}].samples[{i}]` refers to a state the episode does not store (it stores {n})"
+                    )));
+                }
+            }
+        }
+        self.fqi.best = best;
+        self.episodes = episodes;
+        self.iterations = iterations;
         Ok(())
     }
 

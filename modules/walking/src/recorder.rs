@@ -119,6 +119,9 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
             ));
         }
     };
+    // The longest name it writes stands for all three (they share the prefix).
+    skyrs_api::check_run_file_name(&format!("{}com-trajectory.svg", c.prefix))
+        .map_err(|e| ConfigError::at("prefix", e))?;
     Ok(Box::new(TrajectoryRecorder {
         every: c.every as u64,
         snapshot_interval: c.snapshot_interval,

@@ -8,12 +8,13 @@
 use super::{Edge, Graph, Node};
 use crate::diag::{Diagnostic, SourceMap, Span, suggestion_hint};
 use crate::script::ast::{Block, Entry, ValueKind};
-use crate::script::resolve::{Endpoint, ExportItem, ModuleDecl, Program};
+use crate::script::resolve::{Endpoint, ExportItem, ExportRef, ModuleDecl, Program};
 use petgraph::graph::NodeIndex;
 use skyrs_api::{
     BuildArgs, Config, ConfigKey, ConfigType, Module, ModuleSpec, PortKind, PortSpec, Registry,
     derive_seed,
 };
+use std::collections::HashMap;
 
 /// Builds the graph, constructing every module instance with its seed derived from `root_seed`.
 pub fn build_graph(
@@ -24,6 +25,10 @@ pub fn build_graph(
 ) -> Result<(Graph, Vec<Box<dyn Module>>), Diagnostic> {
     let mut graph = Graph::default();
     let mut instances = Vec::with_capacity(program.modules.len());
+    // Hashed, so that building is linear in the agent's size (agents may have hundreds of
+    // thousands of modules).
+    let mut nodes: HashMap<&str, NodeIndex> = HashMap::with_capacity(program.modules.len());
+    let exports = exports_by_module(&program.exports);
     for decl in &program.modules {
         let module_type = registry.get(&decl.ty.text).ok_or_else(|| {
             Diagnostic::at(decl.ty.span, format!("unknown module type `{}`", decl.ty.text)).hint(
@@ -36,7 +41,11 @@ pub fn build_graph(
         })?;
         // Before the config: a config key exported under a wrong name would otherwise be
         // reported where the instance sets it, under the inner name.
-        check_exports(program, decl, &module_type.spec)?;
+        check_exports(
+            exports.get(decl.name.as_str()).map_or(&[], Vec::as_slice),
+            decl,
+            &module_type.spec,
+        )?;
         let config = check_config(decl, &module_type.spec)?;
         let seed = derive_seed(root_seed, &decl.name);
         let base_dir = sources
@@ -61,36 +70,20 @@ pub fn build_graph(
                 decl.ty.text
             ))
         })?;
-        graph.graph.add_node(Node {
+        let node = graph.graph.add_node(Node {
             name: decl.name.clone(),
             spec: module_type.spec.clone(),
             span: decl.name_span,
             config,
         });
+        nodes.insert(&decl.name, node);
         instances.push(instance);
     }
     for c in &program.connections {
-        let ((from, from_port), (to, to_port)) = connection_ports(&graph, program, c)?;
+        let ((from, from_port), (to, to_port)) = connection_ports(&graph, &nodes, program, c)?;
         let fp = &graph.graph[from].spec.ports[from_port];
         let tp = &graph.graph[to].spec.ports[to_port];
-        check_kinds(fp, tp, &c.from, &c.to, c.span)?;
-        if !fp.ty.flows_into(tp.ty) || (tp.kind == PortKind::FnIn && fp.ret != tp.ret) {
-            return Err(Diagnostic::at(
-                c.span,
-                format!(
-                    "type mismatch: `{}.{}` is {} `{}` but `{}.{}` is {} `{}`",
-                    c.from.module,
-                    c.from.port,
-                    fp.kind.word(),
-                    fp.signature(),
-                    c.to.module,
-                    c.to.port,
-                    tp.kind.word(),
-                    tp.signature()
-                ),
-            )
-            .hint("connect ports of the same type; `skyrs modules TYPE` shows each port's type"));
-        }
+        check_connection(fp, tp, c)?;
         graph.graph.add_edge(
             from,
             to,
@@ -107,13 +100,49 @@ pub fn build_graph(
     Ok((graph, instances))
 }
 
+/// The kinds and types of a connection's two ports agree.
+pub(crate) fn check_connection(
+    fp: &PortSpec,
+    tp: &PortSpec,
+    c: &crate::script::resolve::Connection,
+) -> Result<(), Diagnostic> {
+    check_kinds(fp, tp, &c.from, &c.to, c.span)?;
+    if !fp.ty.flows_into(tp.ty) || (tp.kind == PortKind::FnIn && fp.ret != tp.ret) {
+        return Err(Diagnostic::at(
+            c.span,
+            format!(
+                "type mismatch: `{}.{}` is {} `{}` but `{}.{}` is {} `{}`",
+                c.from.module,
+                c.from.port,
+                fp.kind.word(),
+                fp.signature(),
+                c.to.module,
+                c.to.port,
+                tp.kind.word(),
+                tp.signature()
+            ),
+        )
+        .hint("connect ports of the same type; `skyrs modules TYPE` shows each port's type"));
+    }
+    Ok(())
+}
+
+/// The exports of each module, by full instance path.
+pub(crate) fn exports_by_module(exports: &[ExportRef]) -> HashMap<&str, Vec<&ExportRef>> {
+    let mut out: HashMap<&str, Vec<&ExportRef>> = HashMap::new();
+    for e in exports {
+        out.entry(e.module.as_str()).or_default().push(e);
+    }
+    out
+}
+
 /// Every port and config key that composites export of `decl` exists.
-fn check_exports(
-    program: &Program,
+pub(crate) fn check_exports(
+    exports: &[&ExportRef],
     decl: &ModuleDecl,
     spec: &ModuleSpec,
 ) -> Result<(), Diagnostic> {
-    for ex in program.exports.iter().filter(|e| e.module == decl.name) {
+    for ex in exports {
         let (what, name, names): (_, _, Vec<&str>) = match &ex.item {
             ExportItem::Port(p) => ("port", p, spec.ports.iter().map(|p| p.name).collect()),
             ExportItem::ConfigKey(k) => (
@@ -144,29 +173,7 @@ fn check_exports(
 
 /// Checks keys and types against the spec and fills defaults.
 fn check_config(decl: &ModuleDecl, spec: &ModuleSpec) -> Result<Config, Diagnostic> {
-    let known: Vec<&str> = spec.config.iter().map(|k| k.name).collect();
-    for entry in &decl.config.entries {
-        let Some(key) = spec.config.iter().find(|k| k.name == entry.key.text) else {
-            let list = if known.is_empty() {
-                "it takes no config keys".to_string()
-            } else {
-                format!("valid keys: {}", known.join(", "))
-            };
-            return Err(Diagnostic::at(
-                entry.key.span,
-                format!(
-                    "unknown config key `{}` for module `{}` ({})",
-                    entry.key.text, decl.name, spec.type_name
-                ),
-            )
-            .hint(suggestion_hint(
-                &entry.key.text,
-                known.iter().copied(),
-                &list,
-            )));
-        };
-        check_value_type(decl, key, entry)?;
-    }
+    check_given_keys(decl, spec)?;
     let mut entries = Vec::with_capacity(spec.config.len());
     for key in &spec.config {
         let given = decl.config.entries.iter().find(|e| e.key.text == key.name);
@@ -191,6 +198,35 @@ fn check_config(decl: &ModuleDecl, spec: &ModuleSpec) -> Result<Config, Diagnost
         entries.push((key.name.to_string(), value));
     }
     Ok(Config::from_entries(entries))
+}
+
+/// As the first half of `check_config`: the given keys exist and their values have the right
+/// types (for modules of a composite never used, whose required keys may come from a user).
+pub(crate) fn check_given_keys(decl: &ModuleDecl, spec: &ModuleSpec) -> Result<(), Diagnostic> {
+    let known: Vec<&str> = spec.config.iter().map(|k| k.name).collect();
+    for entry in &decl.config.entries {
+        let Some(key) = spec.config.iter().find(|k| k.name == entry.key.text) else {
+            let list = if known.is_empty() {
+                "it takes no config keys".to_string()
+            } else {
+                format!("valid keys: {}", known.join(", "))
+            };
+            return Err(Diagnostic::at(
+                entry.key.span,
+                format!(
+                    "unknown config key `{}` for module `{}` ({})",
+                    entry.key.text, decl.name, spec.type_name
+                ),
+            )
+            .hint(suggestion_hint(
+                &entry.key.text,
+                known.iter().copied(),
+                &list,
+            )));
+        };
+        check_value_type(decl, key, entry)?;
+    }
+    Ok(())
 }
 
 /// A given block keeps the default's keys it does not mention (so `alpha = { min = 0.1 }`
@@ -335,11 +371,12 @@ fn element_ok(ty: ConfigType, kind: &ValueKind) -> bool {
 type PortAt = (NodeIndex, usize);
 fn connection_ports(
     graph: &Graph,
+    nodes: &HashMap<&str, NodeIndex>,
     program: &Program,
     c: &crate::script::resolve::Connection,
 ) -> Result<(PortAt, PortAt), Diagnostic> {
-    let from = endpoint(graph, program, &c.from)?;
-    let to = endpoint(graph, program, &c.to)?;
+    let from = endpoint(graph, nodes, program, &c.from)?;
+    let to = endpoint(graph, nodes, program, &c.to)?;
     let kind = |(node, port): PortAt| graph.graph[node].spec.ports[port].kind;
     let connects = |f: PortAt, t: PortAt| kind(f).sink_kind() == Some(kind(t));
     let pair = from
@@ -362,9 +399,14 @@ fn connection_ports(
 }
 
 /// Every port `end` names (usually one), or an error listing the module's ports.
-fn endpoint(graph: &Graph, program: &Program, end: &Endpoint) -> Result<Vec<PortAt>, Diagnostic> {
-    let node = graph
-        .node_by_name(&end.module)
+fn endpoint(
+    graph: &Graph,
+    nodes: &HashMap<&str, NodeIndex>,
+    program: &Program,
+    end: &Endpoint,
+) -> Result<Vec<PortAt>, Diagnostic> {
+    let node = *nodes
+        .get(end.module.as_str())
         .expect("the resolver only produces declared modules");
     let spec = &graph.graph[node].spec;
     let ports: Vec<PortAt> = (0..spec.ports.len())

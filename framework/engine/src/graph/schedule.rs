@@ -66,23 +66,38 @@ pub fn check_call_cycles(graph: &Graph) -> Result<(), Diagnostic> {
 
 /// Start order: callees before callers, otherwise declaration order.
 pub fn start_order(graph: &Graph) -> Vec<usize> {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
     let calls = call_graph(graph);
     let n = calls.node_count();
-    let mut done = vec![false; n];
+    // Repeatedly take the first module (in declaration order) whose callees have all started:
+    // a topological order with the ready modules in a min-heap, linear but for the heap. The
+    // call graph is acyclic, so every module becomes ready.
+    let mut waiting: Vec<usize> = (0..n)
+        .map(|i| {
+            calls
+                .neighbors(NodeIndex::new(i))
+                .filter(|c| c.index() != i)
+                .count()
+        })
+        .collect();
+    let mut ready: BinaryHeap<Reverse<usize>> =
+        (0..n).filter(|&i| waiting[i] == 0).map(Reverse).collect();
     let mut order = Vec::with_capacity(n);
-    // Repeatedly take the first module (in declaration order) whose callees have all started;
-    // the call graph is acyclic, so this always progresses.
-    while order.len() < n {
-        let next = (0..n)
-            .find(|&i| {
-                !done[i]
-                    && calls
-                        .neighbors(NodeIndex::new(i))
-                        .all(|c| done[c.index()] || c.index() == i)
-            })
-            .expect("call graph is acyclic");
-        done[next] = true;
+    while let Some(Reverse(next)) = ready.pop() {
         order.push(next);
+        for caller in calls.neighbors_directed(NodeIndex::new(next), petgraph::Direction::Incoming)
+        {
+            let c = caller.index();
+            if c == next {
+                continue;
+            }
+            waiting[c] -= 1;
+            if waiting[c] == 0 {
+                ready.push(Reverse(c));
+            }
+        }
     }
+    assert_eq!(order.len(), n, "call graph is acyclic");
     order
 }

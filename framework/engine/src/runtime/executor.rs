@@ -70,6 +70,9 @@ pub struct Boundary<'a> {
     /// emits the same `episode_start`). Otherwise a checkpoint taken now would lose the other
     /// queued events.
     pub clean: bool,
+    /// The interrupt flag is raised and the run stops here, after the hook (see
+    /// [`Runtime::finish_episode_on_interrupt`]): the moment for a last checkpoint.
+    pub interrupted: bool,
     names: &'a [String],
     modules: &'a [Option<Box<dyn Module>>],
 }
@@ -93,6 +96,8 @@ pub struct Runtime {
     state: State,
     interrupt: Arc<AtomicBool>,
     boundary: Option<(u32, BoundaryHook)>,
+    /// On an interrupt, go on to the next boundary and stop there.
+    to_boundary_on_interrupt: bool,
 }
 
 impl Runtime {
@@ -111,7 +116,17 @@ impl Runtime {
             },
             interrupt: Arc::new(AtomicBool::new(false)),
             boundary: None,
+            to_boundary_on_interrupt: false,
         }
+    }
+
+    /// With a boundary hook, an interrupt no longer stops the run before the next event: the
+    /// run goes on to the next boundary, calls the hook there with `interrupted` set (so that
+    /// it can take a checkpoint of that moment), and stops. Without this, an interrupted run
+    /// could only keep the last checkpoint taken, which with checkpoints far apart loses the
+    /// episodes since. A run whose last episode is in progress ends normally.
+    pub fn finish_episode_on_interrupt(&mut self) {
+        self.to_boundary_on_interrupt = true;
     }
 
     /// Calls `hook` just before every event of signal `module.signal` is delivered (all modules
@@ -211,7 +226,9 @@ impl Runtime {
             state,
             interrupt,
             boundary,
+            to_boundary_on_interrupt,
         } = self;
+        let defer_interrupt = *to_boundary_on_interrupt && boundary.is_some();
         // One context for the whole loop, pointed at each receiving module in turn.
         let mut ctx = Ctx {
             me: 0,
@@ -221,17 +238,22 @@ impl Runtime {
             modules,
         };
         while let Some((signal, value)) = ctx.state.queue.pop_front() {
+            // Read once, so that the hook and the stop below agree.
+            let interrupted = interrupt.load(Ordering::Relaxed);
+            let mut at_boundary = false;
             if let Some((id, hook)) = boundary
                 && *id == signal
             {
+                at_boundary = true;
                 hook(&Boundary {
                     value: &value,
                     clean: ctx.state.queue.is_empty(),
+                    interrupted,
                     names: &plan.names,
                     modules: ctx.modules,
                 })?;
             }
-            if interrupt.load(Ordering::Relaxed) {
+            if interrupted && (at_boundary || !defer_interrupt) {
                 return Ok(Outcome::Interrupted);
             }
             for &(m, p, base) in plan.slots_of(signal as usize) {

@@ -4,6 +4,9 @@ pub mod checkpoint;
 pub mod executor;
 pub mod plan;
 
-pub use checkpoint::{Checkpoint, Params};
+pub use checkpoint::{
+    CHECKPOINT_FILE, CHECKPOINT_INTERVAL, CHECKPOINT_JSON_FILE, Cadence, Checkpoint,
+    CheckpointError, Params,
+};
 pub use executor::{Boundary, Outcome, Runtime, RuntimeError};
 pub use plan::Plan;

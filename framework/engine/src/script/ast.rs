@@ -117,17 +117,26 @@ impl Block {
 
     /// Merges `other` into `self`: later keys replace earlier ones, nested blocks merge.
     pub fn merge(&mut self, other: &Block) {
+        // Keys of `self` by position, hashed so that merging a block of many keys is linear.
+        let mut at: std::collections::HashMap<String, usize> = self
+            .entries
+            .iter()
+            .enumerate()
+            .map(|(i, e)| (e.key.text.clone(), i))
+            .collect();
         for entry in &other.entries {
-            match self
-                .entries
-                .iter_mut()
-                .find(|e| e.key.text == entry.key.text)
-            {
-                Some(existing) => match (&mut existing.value.kind, &entry.value.kind) {
-                    (ValueKind::Block(mine), ValueKind::Block(theirs)) => mine.merge(theirs),
-                    _ => existing.value = entry.value.clone(),
-                },
-                None => self.entries.push(entry.clone()),
+            match at.get(&entry.key.text) {
+                Some(&i) => {
+                    let existing = &mut self.entries[i];
+                    match (&mut existing.value.kind, &entry.value.kind) {
+                        (ValueKind::Block(mine), ValueKind::Block(theirs)) => mine.merge(theirs),
+                        _ => existing.value = entry.value.clone(),
+                    }
+                }
+                None => {
+                    at.insert(entry.key.text.clone(), self.entries.len());
+                    self.entries.push(entry.clone());
+                }
             }
         }
     }

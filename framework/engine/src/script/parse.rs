@@ -9,10 +9,17 @@ use pest::iterators::Pair;
 #[grammar = "script/agent.pest"]
 struct AgentParser;
 
+/// How deeply `{ }` and `( )` may nest (blocks, lists and composite bodies together). The
+/// parser and every pass after it recurse once per level, so an unbounded depth would overflow
+/// the stack; real agents nest a handful of levels.
+pub const MAX_NESTING: usize = 64;
+
 /// Parses a whole agent file.
 pub fn parse_file(file: FileId, text: &str) -> Result<Vec<Stmt>, Diagnostic> {
+    let lex = Lexical::scan(text);
+    check_nesting(file, &lex)?;
     let mut pairs = AgentParser::parse(Rule::file, text)
-        .map_err(|e| syntax_error(file, text, e, TextKind::File))?;
+        .map_err(|e| syntax_error(file, text, e, TextKind::File, &lex))?;
     let file_pair = pairs.next().expect("the file rule always yields one pair");
     let conv = Converter { file };
     file_pair
@@ -32,14 +39,27 @@ pub struct Override {
 
 /// Parses `module.key[.subkey...]=value`.
 pub fn parse_override(file: FileId, text: &str) -> Result<Override, Diagnostic> {
+    let lex = Lexical::scan(text);
+    check_nesting(file, &lex)?;
     let mut pairs = AgentParser::parse(Rule::override_expr, text)
-        .map_err(|e| syntax_error(file, text, e, TextKind::Override))?;
+        .map_err(|e| syntax_error(file, text, e, TextKind::Override, &lex))?;
     let conv = Converter { file };
     let mut inner = children(pairs.next().expect("override_expr"));
     let path = inner.next().expect("override_path");
     let mut parts = children(path);
     let module = conv.ident(parts.next().expect("name"));
-    let key_path = parts.map(|p| conv.ident(p)).collect();
+    let key_path: Vec<Ident> = parts.map(|p| conv.ident(p)).collect();
+    // Each key of the path becomes one level of block around the value.
+    if key_path.len() > MAX_NESTING {
+        return Err(Diagnostic::at(
+            key_path[MAX_NESTING].span,
+            format!(
+                "the key path has {} keys, more than the {MAX_NESTING} allowed",
+                key_path.len()
+            ),
+        )
+        .hint("--set MODULE.KEY=VALUE names a config key and, for blocks, a few sub-keys"));
+    }
     let value = conv.value(inner.next().expect("value"))?;
     Ok(Override {
         module,
@@ -176,13 +196,15 @@ impl Converter {
             .collect::<Result<_, Diagnostic>>()?;
         // Within one block a repeated key is a typo (merging would silently keep the last);
         // repeating a key across config statements is the way to override, and stays legal.
-        for (i, e) in entries.iter().enumerate() {
-            if let Some(first) = entries[..i].iter().find(|f| f.key.text == e.key.text) {
+        let mut seen: std::collections::HashMap<&str, &Ident> =
+            std::collections::HashMap::with_capacity(entries.len());
+        for e in &entries {
+            if let Some(first) = seen.insert(&e.key.text, &e.key) {
                 return Err(Diagnostic::at(
                     e.key.span,
                     format!("config key `{}` is given twice in one block", e.key.text),
                 )
-                .note(first.key.span, "first given here")
+                .note(first.span, "first given here")
                 .hint("remove one of them; to override a value, use a later config statement or --set"));
             }
         }
@@ -292,6 +314,7 @@ fn syntax_error(
     text: &str,
     e: pest::error::Error<Rule>,
     kind: TextKind,
+    lex: &Lexical,
 ) -> Diagnostic {
     use pest::error::{ErrorVariant, InputLocation};
     let start = match e.location {
@@ -302,8 +325,18 @@ fn syntax_error(
         ErrorVariant::ParsingError { positives, .. } => positives.clone(),
         ErrorVariant::CustomError { .. } => Vec::new(),
     };
-    let lex = Lexical::scan(text);
     let span = |start, end| Span { file, start, end };
+    // pest stops at the `/` of a comment that never ends (it is not a comment to it), which
+    // says nothing about the real mistake.
+    if let Some(open) = lex.open_comment
+        && open <= start
+    {
+        return Diagnostic::at(
+            span(open, open + 2),
+            "unterminated comment: this `/*` has no closing `*/`",
+        )
+        .hint("end the comment with `*/`, or use `//` for a comment to the end of the line");
+    }
     if positives.contains(&Rule::string_end)
         && let Some(&quote) = lex.open_strings.iter().rev().find(|&&q| q < start)
     {
@@ -548,17 +581,25 @@ fn rule_word(rule: Rule) -> Option<&'static str> {
 }
 
 /// What a lexical scan of the whole text finds, independent of where pest stopped: brackets
-/// never closed and strings never terminated (byte offsets of the opener / opening quote).
+/// never closed and strings never terminated (byte offsets of the opener / opening quote), a
+/// block comment never ended, and the first opener nested deeper than [`MAX_NESTING`]. The
+/// scan is linear in the text and uses no recursion, so it runs before pest (whose descent
+/// is recursive) to refuse text nested too deeply for it.
 #[derive(Debug, Default)]
 struct Lexical {
     unclosed: Vec<(usize, char)>,
     open_strings: Vec<usize>,
+    open_comment: Option<usize>,
+    too_deep: Option<(usize, char)>,
 }
 
 impl Lexical {
     fn scan(text: &str) -> Self {
         let mut out = Lexical::default();
         let mut stack: Vec<(usize, char)> = Vec::new();
+        // Openers of each kind on the stack: a closer with none of its kind open is skipped
+        // without searching the stack (which would make a run of them quadratic).
+        let (mut braces, mut parens) = (0usize, 0usize);
         let mut chars = text.char_indices().peekable();
         while let Some((i, c)) = chars.next() {
             match c {
@@ -569,11 +610,16 @@ impl Lexical {
                 '/' if chars.peek().is_some_and(|&(_, n)| n == '*') => {
                     chars.next();
                     let mut prev = ' ';
+                    let mut closed = false;
                     for (_, c) in chars.by_ref() {
                         if prev == '*' && c == '/' {
+                            closed = true;
                             break;
                         }
                         prev = c;
+                    }
+                    if !closed {
+                        out.open_comment = Some(i);
                     }
                 }
                 '"' => loop {
@@ -597,13 +643,32 @@ impl Lexical {
                         }
                     }
                 },
-                '{' | '(' => stack.push((i, c)),
+                '{' | '(' => {
+                    stack.push((i, c));
+                    if c == '{' {
+                        braces += 1;
+                    } else {
+                        parens += 1;
+                    }
+                    if stack.len() > MAX_NESTING && out.too_deep.is_none() {
+                        out.too_deep = Some((i, c));
+                    }
+                }
                 '}' | ')' => {
                     let open = if c == '}' { '{' } else { '(' };
+                    let open_of_kind = if c == '}' { braces } else { parens };
                     // Close the nearest matching opener; openers skipped over stay unclosed.
-                    if let Some(k) = stack.iter().rposition(|&(_, o)| o == open) {
+                    if open_of_kind > 0
+                        && let Some(k) = stack.iter().rposition(|&(_, o)| o == open)
+                    {
+                        for &(_, o) in &stack[k..] {
+                            if o == '{' {
+                                braces -= 1;
+                            } else {
+                                parens -= 1;
+                            }
+                        }
                         out.unclosed.extend(stack.drain(k..).skip(1));
-                        stack.truncate(k);
                     }
                 }
                 _ => {}
@@ -613,6 +678,29 @@ impl Lexical {
         out.unclosed.sort_unstable();
         out
     }
+}
+
+/// Refuses text nested deeper than [`MAX_NESTING`], at the first opener too deep.
+fn check_nesting(file: FileId, lex: &Lexical) -> Result<(), Diagnostic> {
+    let Some((at, ch)) = lex.too_deep else {
+        return Ok(());
+    };
+    let what = if ch == '{' {
+        "blocks and composites"
+    } else {
+        "lists"
+    };
+    Err(Diagnostic::at(
+        Span {
+            file,
+            start: at,
+            end: at + 1,
+        },
+        format!("this `{ch}` is nested more than {MAX_NESTING} levels deep"),
+    )
+    .hint(format!(
+        "{what} may nest at most {MAX_NESTING} levels (counting `{{ }}` and `( )` together); flatten the structure"
+    )))
 }
 
 fn skip_line(chars: &mut std::iter::Peekable<std::str::CharIndices<'_>>) {
@@ -794,6 +882,83 @@ mod tests {
         assert_eq!(o.key_path.len(), 2);
         assert_eq!(o.value.kind, ValueKind::Real(0.5));
         assert!(parse_override(FileId(0), "lrn=1").is_err());
+    }
+
+    #[test]
+    fn nesting_deeper_than_the_limit_is_refused_at_the_opener() {
+        // At the limit: parsed (in a test thread's small stack, so there is room to spare).
+        let ok = format!(
+            "a.config = {{ k = {}1{} }}",
+            "(".repeat(MAX_NESTING - 1),
+            ")".repeat(MAX_NESTING - 1)
+        );
+        parse(&ok);
+        for depth in [MAX_NESTING, 100_000] {
+            let lists = format!(
+                "a.config = {{ k = {}1{} }}",
+                "(".repeat(depth),
+                ")".repeat(depth)
+            );
+            let (d, at, under) = error(&lists);
+            assert_eq!(
+                d.message,
+                format!("this `(` is nested more than {MAX_NESTING} levels deep")
+            );
+            // The block's `{` is level 1, so the (MAX_NESTING)th `(` is the first too deep.
+            assert_eq!(at, (1, 17 + MAX_NESTING));
+            assert_eq!(under, "(");
+        }
+        let blocks = format!(
+            "a.config = {}{}",
+            "{ k = ".repeat(100_000),
+            "}".repeat(100_000)
+        );
+        let (d, _, _) = error(&blocks);
+        assert!(
+            d.message.contains("`{` is nested more than"),
+            "{}",
+            d.message
+        );
+        let composites = format!(
+            "{}{}",
+            "composite C { ".repeat(100_000),
+            "}".repeat(100_000)
+        );
+        let (d, _, _) = error(&composites);
+        assert!(
+            d.message.contains("`{` is nested more than"),
+            "{}",
+            d.message
+        );
+        // Unclosed or mismatched, as deep: the same, and in linear time.
+        let (d, _, _) = error(&"{)".repeat(100_000));
+        assert!(d.message.contains("nested more than"), "{}", d.message);
+    }
+
+    #[test]
+    fn overrides_are_limited_like_scripts() {
+        let deep = format!("m.k={}1{}", "(".repeat(100_000), ")".repeat(100_000));
+        let d = parse_override(FileId(0), &deep).unwrap_err();
+        assert!(d.message.contains("nested more than"), "{}", d.message);
+        let long = format!("m{}=1", ".k".repeat(100_000));
+        let d = parse_override(FileId(0), &long).unwrap_err();
+        assert!(
+            d.message.contains("key path has 100000 keys"),
+            "{}",
+            d.message
+        );
+        assert_eq!(d.span.unwrap().start, 1 + 2 * MAX_NESTING + 1);
+    }
+
+    #[test]
+    fn an_unterminated_block_comment_is_named() {
+        let (d, at, under) = error("module T a\n/* note\nmodule U b\n");
+        assert_eq!(
+            d.message,
+            "unterminated comment: this `/*` has no closing `*/`"
+        );
+        assert_eq!(at, (2, 1));
+        assert_eq!(under, "/*");
     }
 
     /// Found by fuzzing: a multi-byte character before a word where `.` is expected.

@@ -83,6 +83,8 @@ pub struct Program {
     /// types and ports against the registry, so a typo in an unused composite is not kept.
     pub unused_modules: Vec<ModuleDecl>,
     pub unused_connections: Vec<Connection>,
+    /// Exports of the never-instantiated composites, checked like the others.
+    pub unused_exports: Vec<ExportRef>,
 }
 
 impl Program {
@@ -115,6 +117,45 @@ impl Program {
     }
 }
 
+/// How deeply composites may instantiate one another (each level recurses once).
+pub const MAX_COMPOSITE_DEPTH: usize = 64;
+/// How deeply files may include one another.
+pub const MAX_INCLUDE_DEPTH: usize = 64;
+/// How many files an agent may read through `include` in all (a file included twice counts
+/// twice): includes repeated at each level would otherwise multiply without bound.
+pub const MAX_INCLUDES: usize = 10_000;
+/// How many statements the expanded agent may hold (modules, connections, configs and
+/// exports of every composite instance). Composites instantiated inside one another multiply;
+/// this bounds time and memory whatever the script.
+pub const MAX_EXPANDED: usize = 1_000_000;
+
+/// Reads a source file into `sources`. Text that is not UTF-8 is refused at its first bad
+/// byte (kept with that byte replaced, so the diagnostic can show the line).
+pub fn add_source(
+    sources: &mut SourceMap,
+    path: &Path,
+    bytes: Vec<u8>,
+) -> Result<crate::diag::FileId, Diagnostic> {
+    match String::from_utf8(bytes) {
+        Ok(text) => Ok(sources.add_path(path, text)),
+        Err(e) => {
+            let at = e.utf8_error().valid_up_to();
+            let byte = e.as_bytes()[at];
+            let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
+            let file = sources.add_path(path, text);
+            Err(Diagnostic::at(
+                Span {
+                    file,
+                    start: at,
+                    end: at + char::REPLACEMENT_CHARACTER.len_utf8(),
+                },
+                format!("`{}` is not UTF-8 text: byte 0x{byte:02x} here", path.display()),
+            )
+            .hint("agent files are UTF-8 text; convert it (e.g. `iconv -f LATIN1 -t UTF-8`) or remove the byte"))
+        }
+    }
+}
+
 /// Where `include` looks, after the including file's own folder.
 #[derive(Clone, Debug, Default)]
 pub struct SearchPath {
@@ -129,11 +170,19 @@ pub fn resolve_agent(
     search: &SearchPath,
     overrides: &[String],
 ) -> Result<Program, Diagnostic> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
+    if path.is_dir() {
+        return Err(Diagnostic::new(format!(
+            "`{}` is a folder, not an agent file",
+            path.display()
+        ))
+        .hint("give the path of a .agent file; agent files usually live under agents/"));
+    }
+    let bytes = std::fs::read(path).map_err(|e| {
         Diagnostic::new(format!("cannot read agent file `{}`: {e}", path.display()))
             .hint("check the path; agent files usually live under agents/")
     })?;
-    resolve_text(sources, path, text, search, overrides)
+    let file = add_source(sources, path, bytes)?;
+    resolve_file(sources, path, file, search, overrides, MAX_EXPANDED)
 }
 
 /// As [`resolve_agent`], with the file's text given.
@@ -145,22 +194,48 @@ pub fn resolve_text(
     overrides: &[String],
 ) -> Result<Program, Diagnostic> {
     let file = sources.add_path(path, text);
-    let stmts = parse_file(file, &sources.file(file).text.clone())?;
+    resolve_file(sources, path, file, search, overrides, MAX_EXPANDED)
+}
+
+fn resolve_file(
+    sources: &mut SourceMap,
+    path: &Path,
+    file: crate::diag::FileId,
+    search: &SearchPath,
+    overrides: &[String],
+    max_expanded: usize,
+) -> Result<Program, Diagnostic> {
+    let stmts = parse_file(file, &sources.file(file).text)?;
     let mut includer = Includer {
         sources,
         search,
         once: HashSet::new(),
         stack: vec![canonical(path)],
+        reads: 0,
     };
     let dir = path.parent().map(Path::to_path_buf);
     let stmts = includer.expand(stmts, dir.as_deref())?;
     let mut program = Program::default();
     let mut elab = Elaborator {
         program: &mut program,
+        index: HashMap::new(),
         composite_stack: Vec::new(),
         instantiated: HashSet::new(),
+        composites: Vec::new(),
+        composite_spans: HashSet::new(),
+        expanded: 0,
+        max_expanded,
     };
-    let scope = elab.scope(&stmts, "", &HashMap::new(), false)?;
+    let top: Vec<LocRef<'_>> = stmts
+        .iter()
+        .map(|l| LocRef {
+            stmt: &l.stmt,
+            dir: l.dir.as_deref(),
+        })
+        .collect();
+    let scope = elab.scope(&top, "", None, false)?;
+    let index = std::mem::take(&mut elab.index);
+    program.composites = std::mem::take(&mut elab.composites);
     if program.modules.is_empty() {
         // Most likely a wrong file or an include that was meant to be an agent; running
         // nothing and exiting 0 would hide that.
@@ -178,8 +253,8 @@ pub fn resolve_text(
     }
     for text in overrides {
         let id = sources.add("--set".into(), None, text.clone());
-        let o = parse_override(id, &sources.file(id).text.clone())?;
-        apply_override(&mut program, &scope, o)?;
+        let o = parse_override(id, &sources.file(id).text)?;
+        apply_override(&mut program, &index, &scope, o)?;
     }
     Ok(program)
 }
@@ -201,6 +276,16 @@ struct Includer<'a> {
     search: &'a SearchPath,
     once: HashSet<PathBuf>,
     stack: Vec<PathBuf>,
+    /// Files read through `include` so far.
+    reads: usize,
+}
+
+/// Where an included name was looked for and what was found.
+enum Found {
+    File(PathBuf),
+    /// No file, but a folder of that name.
+    Folder(PathBuf),
+    Nothing,
 }
 
 impl Includer<'_> {
@@ -209,17 +294,41 @@ impl Includer<'_> {
         for stmt in stmts {
             match stmt {
                 Stmt::Include { path, once, span } => {
-                    let found = self.find(&path, dir).ok_or_else(|| {
-                        let mut looked: Vec<String> =
-                            dir.iter().map(|d| d.display().to_string()).collect();
-                        looked.extend(self.search.dirs.iter().map(|d| d.display().to_string()));
-                        Diagnostic::at(span, format!("included file `{path}` not found")).hint(
-                            format!(
+                    let found = match self.find(&path, dir) {
+                        Found::File(f) => f,
+                        Found::Folder(f) => {
+                            return Err(Diagnostic::at(
+                                span,
+                                format!(
+                                    "`{path}` is a folder (`{}`), not a file to include",
+                                    f.display()
+                                ),
+                            )
+                            .hint(
+                                "include names one agent file, e.g. `include \"parts/task.agent\"`",
+                            ));
+                        }
+                        Found::Nothing => {
+                            let mut looked: Vec<String> =
+                                dir.iter().map(|d| d.display().to_string()).collect();
+                            looked.extend(self.search.dirs.iter().map(|d| d.display().to_string()));
+                            return Err(Diagnostic::at(
+                                span,
+                                format!("included file `{path}` not found"),
+                            )
+                            .hint(format!(
                                 "looked in: {}; add a folder with --path DIR",
                                 looked.join(", ")
-                            ),
+                            )));
+                        }
+                    };
+                    if self.stack.len() >= MAX_INCLUDE_DEPTH {
+                        return Err(Diagnostic::at(
+                            span,
+                            format!("includes are nested more than {MAX_INCLUDE_DEPTH} files deep"),
                         )
-                    })?;
+                        .hint("include the shared parts from one file instead of a chain"));
+                    }
                     let key = canonical(&found);
                     if self.stack.contains(&key) {
                         let chain: Vec<String> = self
@@ -244,12 +353,20 @@ impl Includer<'_> {
                     if !once {
                         self.once.insert(key.clone());
                     }
-                    let text = std::fs::read_to_string(&found).map_err(|e| {
+                    self.reads += 1;
+                    if self.reads > MAX_INCLUDES {
+                        return Err(Diagnostic::at(
+                            span,
+                            format!("the agent includes more than {MAX_INCLUDES} files in all"),
+                        )
+                        .hint("files that include others several times multiply; use include_once for shared parts"));
+                    }
+                    let bytes = std::fs::read(&found).map_err(|e| {
                         Diagnostic::at(span, format!("cannot read `{}`: {e}", found.display()))
                             .hint("an included file must be a readable UTF-8 text file")
                     })?;
-                    let file = self.sources.add_path(&found, text);
-                    let parsed = parse_file(file, &self.sources.file(file).text.clone())?;
+                    let file = add_source(self.sources, &found, bytes)?;
+                    let parsed = parse_file(file, &self.sources.file(file).text)?;
                     self.stack.push(key);
                     let inner_dir = found.parent().map(Path::to_path_buf);
                     let expanded = self.expand(parsed, inner_dir.as_deref())?;
@@ -277,16 +394,31 @@ impl Includer<'_> {
         Ok(out)
     }
 
-    fn find(&self, path: &str, dir: Option<&Path>) -> Option<PathBuf> {
+    fn find(&self, path: &str, dir: Option<&Path>) -> Found {
         let p = Path::new(path);
-        if p.is_absolute() {
-            return p.is_file().then(|| p.to_path_buf());
+        let candidates: Vec<PathBuf> = if p.is_absolute() {
+            vec![p.to_path_buf()]
+        } else {
+            dir.into_iter()
+                .chain(self.search.dirs.iter().map(PathBuf::as_path))
+                .map(|d| d.join(p))
+                .collect()
+        };
+        if let Some(f) = candidates.iter().find(|c| c.is_file()) {
+            return Found::File(f.clone());
         }
-        dir.into_iter()
-            .chain(self.search.dirs.iter().map(PathBuf::as_path))
-            .map(|d| d.join(p))
-            .find(|c| c.is_file())
+        match candidates.into_iter().find(|c| c.is_dir()) {
+            Some(d) => Found::Folder(d),
+            None => Found::Nothing,
+        }
     }
+}
+
+/// A statement of one scope with the folder of the file it came from (`load` searches there).
+#[derive(Clone, Copy)]
+struct LocRef<'p> {
+    stmt: &'p Stmt,
+    dir: Option<&'p Path>,
 }
 
 /// What a name in a scope stands for.
@@ -305,18 +437,50 @@ struct Exports {
     /// alias → (inner module path, inner key)
     config: Vec<(String, String, String)>,
     type_name: String,
+    port_at: HashMap<String, usize>,
+    config_at: HashMap<String, usize>,
 }
 
+impl Exports {
+    fn port(&self, alias: &str) -> Option<&(String, String, String)> {
+        self.port_at.get(alias).map(|&i| &self.ports[i])
+    }
+
+    fn config(&self, alias: &str) -> Option<&(String, String, String)> {
+        self.config_at.get(alias).map(|&i| &self.config[i])
+    }
+
+    fn add_port(&mut self, alias: String, module: String, port: String) {
+        self.port_at.insert(alias.clone(), self.ports.len());
+        self.ports.push((alias, module, port));
+    }
+
+    fn add_config(&mut self, alias: String, module: String, key: String) {
+        self.config_at.insert(alias.clone(), self.config.len());
+        self.config.push((alias, module, key));
+    }
+}
+
+/// The names of one scope, in declaration order and hashed (an agent may declare hundreds of
+/// thousands of modules in one scope).
+#[derive(Default)]
 struct Scope {
     entities: Vec<(String, Span, Entity)>,
+    by_name: HashMap<String, usize>,
 }
 
 impl Scope {
     fn get(&self, name: &str) -> Option<&Entity> {
-        self.entities
-            .iter()
-            .find(|(n, _, _)| n == name)
-            .map(|(_, _, e)| e)
+        self.by_name.get(name).map(|&i| &self.entities[i].2)
+    }
+
+    fn first_span(&self, name: &str) -> Option<Span> {
+        self.by_name.get(name).map(|&i| self.entities[i].1)
+    }
+
+    fn insert(&mut self, name: String, span: Span, entity: Entity) {
+        self.by_name.insert(name.clone(), self.entities.len());
+        self.entities.push((name, span, entity));
     }
 
     fn names(&self) -> impl Iterator<Item = &str> {
@@ -324,31 +488,76 @@ impl Scope {
     }
 }
 
+/// The composite definitions visible in a scope: its own, then those of the scopes around it.
+/// A chain rather than one merged map, so that entering a scope copies nothing.
+struct Composites<'p, 'a> {
+    defs: HashMap<&'p str, (&'p Ident, &'p [Stmt])>,
+    outer: Option<&'a Composites<'p, 'a>>,
+}
+
+impl<'p> Composites<'p, '_> {
+    fn get(&self, name: &str) -> Option<(&'p Ident, &'p [Stmt])> {
+        let mut level = Some(self);
+        while let Some(c) = level {
+            if let Some(&d) = c.defs.get(name) {
+                return Some(d);
+            }
+            level = c.outer;
+        }
+        None
+    }
+}
+
 struct Elaborator<'a> {
     program: &'a mut Program,
+    /// Position in `program.modules` of each module, by full instance path.
+    index: HashMap<String, usize>,
     composite_stack: Vec<String>,
     /// Definitions (by span) instantiated at least once.
     instantiated: HashSet<Span>,
+    /// Every composite definition met, once each.
+    composites: Vec<Ident>,
+    composite_spans: HashSet<Span>,
+    /// Statements expanded so far, against `max_expanded` ([`MAX_EXPANDED`]).
+    expanded: usize,
+    max_expanded: usize,
 }
 
-type Composites = HashMap<String, (Ident, Vec<Stmt>)>;
-
 impl Elaborator<'_> {
+    /// Counts one expanded statement; refuses (at `span`) an agent that expands past the limit.
+    fn count(&mut self, span: Span) -> Result<(), Diagnostic> {
+        self.expanded += 1;
+        if self.expanded > self.max_expanded {
+            return Err(Diagnostic::at(
+                span,
+                format!(
+                    "the agent expands to more than {} statements",
+                    self.max_expanded
+                ),
+            )
+            .hint("composites instantiated inside one another multiply: each level repeats everything below it"));
+        }
+        Ok(())
+    }
+
     /// Elaborates one scope (the file, or a composite body under `prefix`); returns its names.
-    fn scope(
+    fn scope<'p>(
         &mut self,
-        stmts: &[Located],
+        stmts: &[LocRef<'p>],
         prefix: &str,
-        outer: &Composites,
+        outer: Option<&Composites<'p, '_>>,
         in_composite: bool,
     ) -> Result<Scope, Diagnostic> {
-        let mut composites = outer.clone();
-        let mut defined_here: Vec<&Ident> = Vec::new();
+        let mut composites = Composites {
+            defs: HashMap::new(),
+            outer,
+        };
+        let mut defined_here: Vec<(&'p Ident, &'p [Stmt])> = Vec::new();
         for l in stmts {
-            if let Stmt::Composite { name, body } = &l.stmt {
+            if let Stmt::Composite { name, body } = l.stmt {
                 // A second definition would silently replace the first (a composite of an
                 // outer scope may be shadowed, though).
-                if let Some(first) = defined_here.iter().find(|d| d.text == name.text) {
+                if let Some((first, _)) = composites.defs.get(name.text.as_str()) {
                     return Err(Diagnostic::at(
                         name.span,
                         format!("composite `{}` is defined twice", name.text),
@@ -356,28 +565,25 @@ impl Elaborator<'_> {
                     .note(first.span, "first defined here")
                     .hint("rename one of them, or remove the one not wanted (check included files too)"));
                 }
-                defined_here.push(name);
-                if !self.program.composites.iter().any(|c| c.span == name.span) {
-                    self.program.composites.push(name.clone());
+                defined_here.push((name, body));
+                if self.composite_spans.insert(name.span) {
+                    self.composites.push(name.clone());
                 }
-                composites.insert(name.text.clone(), (name.clone(), body.clone()));
+                composites.defs.insert(&name.text, (name, body));
             }
         }
-        let mut scope = Scope {
-            entities: Vec::new(),
-        };
+        let mut scope = Scope::default();
         // Declarations first, so configs and connections may appear in any order after them.
         for l in stmts {
-            match &l.stmt {
+            match l.stmt {
                 Stmt::Module { ty, name } => {
-                    if let Some((_, first, _)) =
-                        scope.entities.iter().find(|(n, _, _)| *n == name.text)
-                    {
+                    self.count(name.span)?;
+                    if let Some(first) = scope.first_span(&name.text) {
                         return Err(Diagnostic::at(
                             name.span,
                             format!("duplicate module name `{}`", name.text),
                         )
-                        .note(*first, "first declared here")
+                        .note(first, "first declared here")
                         .hint("give each module a unique name"));
                     }
                     let full = format!("{prefix}{}", name.text);
@@ -390,6 +596,7 @@ impl Elaborator<'_> {
                             &composites,
                         )?),
                         None => {
+                            self.index.insert(full.clone(), self.program.modules.len());
                             self.program.modules.push(ModuleDecl {
                                 name: full.clone(),
                                 name_span: name.span,
@@ -402,20 +609,24 @@ impl Elaborator<'_> {
                             Entity::Leaf(full)
                         }
                     };
-                    scope.entities.push((name.text.clone(), name.span, entity));
+                    scope.insert(name.text.clone(), name.span, entity);
                 }
                 Stmt::Load { name, span } => self.program.loads.push(LoadDecl {
                     name: name.clone(),
                     span: *span,
-                    dir: l.dir.clone(),
+                    dir: l.dir.map(Path::to_path_buf),
                 }),
                 _ => {}
             }
         }
         for l in stmts {
-            match &l.stmt {
-                Stmt::Config { target, block } => self.configure(&scope, target, block)?,
+            match l.stmt {
+                Stmt::Config { target, block } => {
+                    self.count(target.span)?;
+                    self.configure(&scope, target, block)?
+                }
                 Stmt::Connect { from, to, span } => {
+                    self.count(*span)?;
                     let from = resolve_port(&scope, from)?;
                     let to = resolve_port(&scope, to)?;
                     self.program.connections.push(Connection {
@@ -431,22 +642,25 @@ impl Elaborator<'_> {
                 _ => {}
             }
         }
-        for def in defined_here {
+        for (def, body) in defined_here {
             if !self.instantiated.contains(&def.span) {
-                self.check_unused(def, &composites)?;
+                self.check_unused(def, body, &composites)?;
             }
         }
         Ok(scope)
     }
 
     /// Expands a composite that is never instantiated into a scratch program, so that errors in
-    /// its body (unknown inner modules, bad exports) are reported all the same; its modules and
-    /// connections are kept for the loader to check types and ports.
-    fn check_unused(&mut self, def: &Ident, composites: &Composites) -> Result<(), Diagnostic> {
-        let Some((_, body)) = composites.get(&def.text) else {
-            return Ok(());
-        };
+    /// its body (unknown inner modules, bad exports) are reported all the same; its modules,
+    /// connections and exports are kept for the loader to check against the registry.
+    fn check_unused<'p>(
+        &mut self,
+        def: &'p Ident,
+        body: &'p [Stmt],
+        composites: &Composites<'p, '_>,
+    ) -> Result<(), Diagnostic> {
         let kept = std::mem::take(self.program);
+        let kept_index = std::mem::take(&mut self.index);
         let result = self.instantiate(
             def,
             body,
@@ -455,6 +669,7 @@ impl Elaborator<'_> {
             composites,
         );
         let scratch = std::mem::replace(self.program, kept);
+        self.index = kept_index;
         result?;
         for (modules, connections) in [
             (scratch.modules, scratch.connections),
@@ -463,21 +678,18 @@ impl Elaborator<'_> {
             self.program.unused_modules.extend(modules);
             self.program.unused_connections.extend(connections);
         }
-        for c in scratch.composites {
-            if !self.program.composites.iter().any(|k| k.span == c.span) {
-                self.program.composites.push(c);
-            }
-        }
+        self.program.unused_exports.extend(scratch.exports);
+        self.program.unused_exports.extend(scratch.unused_exports);
         Ok(())
     }
 
-    fn instantiate(
+    fn instantiate<'p>(
         &mut self,
-        def: &Ident,
-        body: &[Stmt],
+        def: &'p Ident,
+        body: &'p [Stmt],
         full: &str,
         use_site: &Ident,
-        composites: &Composites,
+        composites: &Composites<'p, '_>,
     ) -> Result<Exports, Diagnostic> {
         if self.composite_stack.contains(&def.text) {
             return Err(Diagnostic::at(
@@ -492,32 +704,47 @@ impl Elaborator<'_> {
             .note(def.span, "defined here")
             .hint("a composite may contain other composites, but not itself, directly or through others"));
         }
+        if self.composite_stack.len() >= MAX_COMPOSITE_DEPTH {
+            let first = &self.composite_stack[..3];
+            let last = &self.composite_stack[self.composite_stack.len() - 2..];
+            return Err(Diagnostic::at(
+                use_site.span,
+                format!(
+                    "composites are instantiated inside one another more than {MAX_COMPOSITE_DEPTH} levels deep ({} -> ... -> {} -> {})",
+                    first.join(" -> "),
+                    last.join(" -> "),
+                    def.text
+                ),
+            )
+            .note(def.span, "defined here")
+            .hint("flatten the composites: each level instantiates the next"));
+        }
         self.composite_stack.push(def.text.clone());
         self.instantiated.insert(def.span);
-        let located: Vec<Located> = body
-            .iter()
-            .map(|s| Located {
-                stmt: s.clone(),
-                dir: None,
-            })
-            .collect();
-        let inner = self.scope(&located, &format!("{full}/"), composites, true)?;
+        let located: Vec<LocRef<'p>> = body.iter().map(|stmt| LocRef { stmt, dir: None }).collect();
+        let inner = self.scope(&located, &format!("{full}/"), Some(composites), true)?;
         let mut exports = Exports {
             type_name: def.text.clone(),
             ..Exports::default()
         };
         // Alias → where it was exported, per namespace, to reject an alias used twice.
-        let mut port_aliases: Vec<&Ident> = Vec::new();
-        let mut config_aliases: Vec<&Ident> = Vec::new();
+        let mut port_aliases: HashMap<&str, &Ident> = HashMap::new();
+        let mut config_aliases: HashMap<&str, &Ident> = HashMap::new();
         for stmt in body {
-            let Stmt::Export { target, alias, .. } = stmt else {
+            let Stmt::Export {
+                target,
+                alias,
+                span,
+            } = stmt
+            else {
                 continue;
             };
+            self.count(*span)?;
             let (seen, what) = match target {
                 ExportTarget::Port(_) => (&mut port_aliases, "ports"),
                 ExportTarget::Config { .. } => (&mut config_aliases, "config keys"),
             };
-            if let Some(first) = seen.iter().find(|a| a.text == alias.text) {
+            if let Some(first) = seen.insert(&alias.text, alias) {
                 return Err(Diagnostic::at(
                     alias.span,
                     format!(
@@ -528,7 +755,6 @@ impl Elaborator<'_> {
                 .note(first.span, "first exported here")
                 .hint("give each export its own name"));
             }
-            seen.push(alias);
             match target {
                 ExportTarget::Port(p) => {
                     let end = resolve_port(&inner, p)?;
@@ -541,9 +767,7 @@ impl Elaborator<'_> {
                             span: p.port.span,
                         });
                     }
-                    exports
-                        .ports
-                        .push((alias.text.clone(), end.module, end.port));
+                    exports.add_port(alias.text.clone(), end.module, end.port);
                 }
                 ExportTarget::Config { module, key } => match inner.get(&module.text) {
                     Some(Entity::Leaf(path)) => {
@@ -554,26 +778,18 @@ impl Elaborator<'_> {
                             written: format!("{}.config.{}", module.text, key.text),
                             span: key.span,
                         });
-                        exports
-                            .config
-                            .push((alias.text.clone(), path.clone(), key.text.clone()))
+                        exports.add_config(alias.text.clone(), path.clone(), key.text.clone())
                     }
                     Some(Entity::Composite(ex)) => {
-                        let (_, m, k) = ex
-                            .config
-                            .iter()
-                            .find(|(a, _, _)| *a == key.text)
-                            .ok_or_else(|| {
-                                unknown_export(
-                                    key,
-                                    &ex.type_name,
-                                    ex.config.iter().map(|e| e.0.as_str()),
-                                    "config key",
-                                )
-                            })?;
-                        exports
-                            .config
-                            .push((alias.text.clone(), m.clone(), k.clone()));
+                        let (_, m, k) = ex.config(&key.text).ok_or_else(|| {
+                            unknown_export(
+                                key,
+                                &ex.type_name,
+                                ex.config.iter().map(|e| e.0.as_str()),
+                                "config key",
+                            )
+                        })?;
+                        exports.add_config(alias.text.clone(), m.clone(), k.clone());
                     }
                     None => return Err(unknown_module(&inner, module)),
                 },
@@ -597,18 +813,14 @@ impl Elaborator<'_> {
             }
             Some(Entity::Composite(ex)) => {
                 for entry in &block.entries {
-                    let (_, module, key) = ex
-                        .config
-                        .iter()
-                        .find(|(a, _, _)| *a == entry.key.text)
-                        .ok_or_else(|| {
-                            unknown_export(
-                                &entry.key,
-                                &ex.type_name,
-                                ex.config.iter().map(|e| e.0.as_str()),
-                                "config key",
-                            )
-                        })?;
+                    let (_, module, key) = ex.config(&entry.key.text).ok_or_else(|| {
+                        unknown_export(
+                            &entry.key,
+                            &ex.type_name,
+                            ex.config.iter().map(|e| e.0.as_str()),
+                            "config key",
+                        )
+                    })?;
                     let renamed = Block {
                         entries: vec![Entry {
                             key: Ident {
@@ -629,11 +841,8 @@ impl Elaborator<'_> {
     }
 
     fn decl_mut(&mut self, path: &str) -> &mut ModuleDecl {
-        self.program
-            .modules
-            .iter_mut()
-            .find(|m| m.name == path)
-            .expect("leaf entities are declared modules")
+        let i = self.index[path];
+        &mut self.program.modules[i]
     }
 }
 
@@ -645,18 +854,14 @@ fn resolve_port(scope: &Scope, p: &PortRef) -> Result<Endpoint, Diagnostic> {
             span: p.span,
         }),
         Some(Entity::Composite(ex)) => {
-            let (_, m, port) = ex
-                .ports
-                .iter()
-                .find(|(a, _, _)| *a == p.port.text)
-                .ok_or_else(|| {
-                    unknown_export(
-                        &p.port,
-                        &ex.type_name,
-                        ex.ports.iter().map(|e| e.0.as_str()),
-                        "port",
-                    )
-                })?;
+            let (_, m, port) = ex.port(&p.port.text).ok_or_else(|| {
+                unknown_export(
+                    &p.port,
+                    &ex.type_name,
+                    ex.ports.iter().map(|e| e.0.as_str()),
+                    "port",
+                )
+            })?;
             Ok(Endpoint {
                 module: m.clone(),
                 port: port.clone(),
@@ -669,10 +874,15 @@ fn resolve_port(scope: &Scope, p: &PortRef) -> Result<Endpoint, Diagnostic> {
 
 fn unknown_module(scope: &Scope, name: &Ident) -> Diagnostic {
     let names: Vec<&str> = scope.names().collect();
-    let listing = if names.is_empty() {
-        "no modules are declared yet in this scope".to_string()
-    } else {
-        format!("declared modules: {}", names.join(", "))
+    // A scope may hold thousands of modules: list the first few.
+    const LISTED: usize = 20;
+    let listing = match names.len() {
+        0 => "no modules are declared yet in this scope".to_string(),
+        n if n <= LISTED => format!("declared modules: {}", names.join(", ")),
+        n => format!(
+            "declared modules: {}, ... ({n} in all)",
+            names[..LISTED].join(", ")
+        ),
     };
     Diagnostic::at(name.span, format!("unknown module `{}`", name.text)).hint(suggestion_hint(
         &name.text,
@@ -706,23 +916,24 @@ fn unknown_export<'a>(
     ))
 }
 
-fn apply_override(program: &mut Program, scope: &Scope, o: Override) -> Result<(), Diagnostic> {
+fn apply_override(
+    program: &mut Program,
+    index: &HashMap<String, usize>,
+    scope: &Scope,
+    o: Override,
+) -> Result<(), Diagnostic> {
     let (module, key_path) = match scope.get(&o.module.text) {
         Some(Entity::Leaf(path)) => (path.clone(), o.key_path),
         Some(Entity::Composite(ex)) => {
             let first = &o.key_path[0];
-            let (_, m, k) = ex
-                .config
-                .iter()
-                .find(|(a, _, _)| *a == first.text)
-                .ok_or_else(|| {
-                    unknown_export(
-                        first,
-                        &ex.type_name,
-                        ex.config.iter().map(|e| e.0.as_str()),
-                        "config key",
-                    )
-                })?;
+            let (_, m, k) = ex.config(&first.text).ok_or_else(|| {
+                unknown_export(
+                    first,
+                    &ex.type_name,
+                    ex.config.iter().map(|e| e.0.as_str()),
+                    "config key",
+                )
+            })?;
             let mut path = o.key_path.clone();
             path[0] = Ident {
                 text: k.clone(),
@@ -753,12 +964,7 @@ fn apply_override(program: &mut Program, scope: &Scope, o: Override) -> Result<(
         }],
         span: key_path[0].span,
     };
-    let decl = program
-        .modules
-        .iter_mut()
-        .find(|m| m.name == module)
-        .expect("resolved module exists");
-    decl.config.merge(&block);
+    program.modules[index[&module]].config.merge(&block);
     Ok(())
 }
 
@@ -820,6 +1026,97 @@ mod tests {
                 ("p/a", ExportItem::ConfigKey("k".into()), "a.config.k"),
             ]
         );
+    }
+
+    #[test]
+    fn composites_instantiated_too_deep_are_refused_at_the_use() {
+        // C0 uses C1 uses ... C(n-1), each its own top-level definition (no textual nesting).
+        let n = 10_000;
+        let mut text = String::new();
+        for i in 0..n - 1 {
+            text.push_str(&format!("composite C{i} {{ module C{} x }}\n", i + 1));
+        }
+        text.push_str(&format!(
+            "composite C{} {{ module A a }}\nmodule C0 top\n",
+            n - 1
+        ));
+        let e = resolve(&text).unwrap_err();
+        assert!(
+            e.contains("more than 64 levels deep (C0 -> C1 -> C2 -> ... -> C62 -> C63 -> C64)"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn composites_that_multiply_are_refused_before_they_fill_memory() {
+        // Each level instantiates the next twice: 2^40 modules if expanded.
+        let mut text = String::new();
+        for i in 0..40 {
+            text.push_str(&format!(
+                "composite C{i} {{ module C{} x\n module C{} y }}\n",
+                i + 1,
+                i + 1
+            ));
+        }
+        text.push_str("composite C40 { module A a }\nmodule C0 top\n");
+        // With a small limit: the real one takes seconds to reach in a debug build.
+        let mut sources = SourceMap::default();
+        let file = sources.add("t.agent".into(), None, text);
+        let d = resolve_file(
+            &mut sources,
+            Path::new("t.agent"),
+            file,
+            &SearchPath::default(),
+            &[],
+            10_000,
+        )
+        .unwrap_err();
+        let e = d.render(&sources);
+        assert!(e.contains("expands to more than 10000 statements"), "{e}");
+        assert!(e.contains("t.agent:"), "{e}");
+    }
+
+    #[test]
+    fn many_modules_resolve_in_linear_time() {
+        // Quadratic lookups would take minutes here (and the test would time out); hashed ones
+        // take a second or so in a debug build.
+        let n = 50_000;
+        let mut text = String::new();
+        for i in 0..n {
+            text.push_str(&format!("module A m{i}\nm{i}.config = {{ k = {i} }}\n"));
+        }
+        for i in 1..n {
+            text.push_str(&format!("connect m{}.out, m{i}.in\n", i - 1));
+        }
+        let p = resolve(&text).unwrap();
+        assert_eq!(p.modules.len(), n);
+        assert_eq!(p.connections.len(), n - 1);
+        assert_eq!(
+            p.modules[n - 1].config.to_config().to_string(),
+            format!("{{ k = {} }}", n - 1)
+        );
+    }
+
+    #[test]
+    fn non_utf8_text_is_refused_at_its_first_bad_byte() {
+        let dir = std::env::temp_dir().join(format!("skyrs-utf8-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("folder")).unwrap();
+        let path = dir.join("bad.agent");
+        std::fs::write(&path, b"module T a\nmodule T caf\xe9\n").unwrap();
+        let mut sources = SourceMap::default();
+        let d = resolve_agent(&mut sources, &path, &SearchPath::default(), &[]).unwrap_err();
+        let e = d.render(&sources);
+        assert!(e.contains("is not UTF-8 text: byte 0xe9 here"), "{e}");
+        assert!(e.contains("bad.agent:2:13"), "{e}");
+        // An include of a folder says so.
+        let main = dir.join("main.agent");
+        std::fs::write(&main, "include \"folder\"\nmodule T a\n").unwrap();
+        let mut sources = SourceMap::default();
+        let d = resolve_agent(&mut sources, &main, &SearchPath::default(), &[]).unwrap_err();
+        let e = d.render(&sources);
+        assert!(e.contains("`folder` is a folder"), "{e}");
+        assert!(e.contains("main.agent:1:1"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
