@@ -16,9 +16,15 @@ use std::process::Command;
 
 /// Files of a run directory that are compared (run.json holds machine-specific paths).
 const COMPARED_EXTENSIONS: [&str; 4] = ["csv", "resolved", "json", "svg"];
-/// `checkpoint.json` repeats the learned state that `params.json` and the logs already show;
-/// `learning-curve.svg` is drawn from `episodes.csv`.
-const NOT_COMPARED: [&str; 3] = ["run.json", "checkpoint.json", "learning-curve.svg"];
+/// `checkpoint.bin` repeats the learned state that `params.json` and the logs already show
+/// (and is written at wall-time moments); `run.lock` holds a process id; `learning-curve.svg`
+/// is drawn from `episodes.csv`.
+const NOT_COMPARED: [&str; 4] = [
+    "run.json",
+    "run.lock",
+    "checkpoint.bin",
+    "learning-curve.svg",
+];
 
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -10,6 +10,7 @@ mod refused;
 
 use agent_fuzz::{Mutator, Verdict, check_agent_text};
 use refused::refused;
+use skyrs_framework::runtime::{CHECKPOINT_FILE, Checkpoint};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -156,11 +157,12 @@ fn resume(dir: &Path) -> Output {
     run_to_end(&["run", "--resume", dir.to_str().unwrap(), "--quiet"])
 }
 
+fn checkpoint(dir: &Path) -> Checkpoint {
+    Checkpoint::read_dir(dir).unwrap_or_else(|e| panic!("{e}"))
+}
+
 fn checkpoint_episode(dir: &Path) -> u64 {
-    let doc: serde_json::Value = serde_json::from_slice(&read(dir, "checkpoint.json")).unwrap();
-    assert_eq!(doc["format"], "skyrs-checkpoint");
-    assert_eq!(doc["version"], 1);
-    doc["episode"].as_u64().unwrap()
+    checkpoint(dir).episode
 }
 
 #[test]
@@ -193,7 +195,11 @@ fn a_run_of_zero_episodes_says_so_and_draws_nothing() {
 
 #[test]
 fn maze_killed_and_resumed_matches_a_straight_run() {
-    let (episodes, dir, out) = interrupted_maze("sigkill", |c| c.kill().unwrap(), &[]);
+    let (episodes, dir, out) = interrupted_maze(
+        "sigkill",
+        |c| c.kill().unwrap(),
+        &["--checkpoint-every", "1"],
+    );
     assert_eq!(out.status.code(), None, "killed by a signal");
     let done = checkpoint_episode(&dir);
     assert!(
@@ -248,6 +254,194 @@ fn maze_with_sparse_checkpoints_killed_and_resumed_matches() {
     );
 }
 
+/// The default cadence (by wall time, and after the first episode) also leaves a checkpoint a
+/// killed run resumes from to the same outputs.
+#[test]
+fn maze_with_default_checkpoints_killed_and_resumed_matches() {
+    let (episodes, dir, _) = interrupted_maze("sigkill-default", |c| c.kill().unwrap(), &[]);
+    let done = checkpoint_episode(&dir);
+    assert!(
+        done >= 1 && done < episodes,
+        "checkpoint after {done} episodes"
+    );
+    resume(&dir);
+    assert_same(
+        &straight_maze(episodes),
+        &dir,
+        &["episodes.csv", "params.json"],
+    );
+}
+
+/// A finished maze run of `episodes` in `dir` (a fresh scratch folder named `name`).
+fn finished_maze(name: &str, episodes: u64) -> PathBuf {
+    let dir = scratch(name);
+    run_to_end(&[
+        "run",
+        MAZE,
+        "--quiet",
+        "--episodes",
+        &episodes.to_string(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    dir
+}
+
+/// Rewrites the checkpoint of `dir` with `edit` applied to it (a valid file, checksum and all:
+/// the damage is in the content).
+fn edit_checkpoint(dir: &Path, edit: impl FnOnce(&mut Checkpoint)) {
+    let mut c = checkpoint(dir);
+    edit(&mut c);
+    std::fs::write(dir.join(CHECKPOINT_FILE), c.to_bytes()).unwrap();
+}
+
+/// `--resume` of `dir` is refused (exit 2) with a message naming `module`, and leaves every
+/// file of the run as it was.
+fn resume_refused(dir: &Path, module: &str, field: &str) -> String {
+    let before: Vec<(String, Vec<u8>)> = ["episodes.csv", "run.json", "params.json"]
+        .iter()
+        .map(|f| (f.to_string(), read(dir, f)))
+        .collect();
+    let stderr =
+        refused(
+            skyrs()
+                .args(["run", "--resume"])
+                .arg(dir)
+                .args(["--quiet", "--episodes", "80"]),
+        );
+    assert!(stderr.contains(&format!("module `{module}`")), "{stderr}");
+    assert!(stderr.contains(field), "{stderr}");
+    for (f, bytes) in before {
+        assert_eq!(read(dir, &f), bytes, "{f} changed");
+    }
+    stderr
+}
+
+#[test]
+fn a_checkpointed_table_shorter_than_the_agents_is_refused() {
+    let dir = finished_maze("ckp-short", 40);
+    edit_checkpoint(&dir, |c| {
+        let q = c.modules.get_mut("learner").unwrap()["q"]
+            .as_array_mut()
+            .unwrap();
+        q.truncate(100);
+    });
+    let e = resume_refused(&dir, "learner", "`q` has 100 entries");
+    assert!(e.contains("320"), "{e}");
+}
+
+#[test]
+fn a_checkpointed_table_longer_than_the_agents_is_refused() {
+    let dir = finished_maze("ckp-long", 40);
+    edit_checkpoint(&dir, |c| {
+        let q = c.modules.get_mut("learner").unwrap()["q"]
+            .as_array_mut()
+            .unwrap();
+        q.push(0.5.into());
+    });
+    resume_refused(&dir, "learner", "`q` has 321 entries");
+}
+
+#[test]
+fn a_negative_logger_offset_is_refused_and_the_log_kept() {
+    let dir = finished_maze("ckp-negative", 40);
+    edit_checkpoint(&dir, |c| {
+        c.modules.get_mut("log").unwrap()["bytes"] = (-5).into();
+    });
+    resume_refused(&dir, "log", "`bytes` is -5");
+    assert_eq!(lines(&dir.join("episodes.csv")), 41);
+}
+
+#[test]
+fn a_checkpoint_with_flipped_bytes_is_refused_as_damaged_not_missing() {
+    let dir = finished_maze("ckp-flipped", 40);
+    let path = dir.join(CHECKPOINT_FILE);
+    let mut bytes = std::fs::read(&path).unwrap();
+    let n = bytes.len();
+    for i in [n / 3, n / 2, n - 2] {
+        bytes[i] ^= 0x5a;
+    }
+    std::fs::write(&path, &bytes).unwrap();
+    let stderr = refused(skyrs().args(["run", "--resume"]).arg(&dir).arg("--quiet"));
+    assert!(
+        stderr.contains("damaged") && stderr.contains("checksum"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("no checkpoint"), "{stderr}");
+    // A checkpoint of some other kind is refused too, not taken for a missing one.
+    std::fs::write(&path, b"{\"format\":\"skyrs-checkpoint\"}").unwrap();
+    let stderr = refused(skyrs().args(["run", "--resume"]).arg(&dir).arg("--quiet"));
+    assert!(stderr.contains("not a `skyrs-checkpoint` file"), "{stderr}");
+    assert_eq!(lines(&dir.join("episodes.csv")), 41);
+}
+
+/// Two runs on one `--out`: the second is refused while the first lives, and the first's
+/// outputs are those of a run alone.
+#[test]
+fn a_second_run_on_the_same_directory_is_refused() {
+    for episodes in [3000, 12_000, 48_000] {
+        let dir = scratch("two-runs");
+        let Some(first) = start_maze_until(&dir, episodes, 50, &[]) else {
+            continue;
+        };
+        let stderr = refused(
+            skyrs()
+                .args([
+                    "run",
+                    MAZE,
+                    "--quiet",
+                    "--episodes",
+                    "20",
+                    "--seed",
+                    "2",
+                    "--out",
+                ])
+                .arg(&dir),
+        );
+        assert!(stderr.contains("another run is using"), "{stderr}");
+        // Not even a resume of the same directory may run beside it.
+        let stderr = refused(skyrs().args(["run", "--quiet", "--resume"]).arg(&dir));
+        assert!(stderr.contains("another run is using"), "{stderr}");
+        let out = first.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        if lines(&dir.join("episodes.csv")) < 60 {
+            continue; // the first run ended before the second was tried: try a longer one
+        }
+        assert_same(
+            &straight_maze(episodes),
+            &dir,
+            &["episodes.csv", "params.json", "agent.resolved"],
+        );
+        // Once it has ended, a run of other options is still refused: the directory holds the
+        // first run, which only `--resume` may continue.
+        let stderr = refused(
+            skyrs()
+                .args([
+                    "run",
+                    MAZE,
+                    "--quiet",
+                    "--episodes",
+                    "20",
+                    "--seed",
+                    "2",
+                    "--out",
+                ])
+                .arg(&dir),
+        );
+        assert!(
+            stderr.contains("holds another run") && stderr.contains("seed"),
+            "{stderr}"
+        );
+        assert!(stderr.contains("--resume"), "{stderr}");
+        return;
+    }
+    panic!("every first run finished before the second could be started");
+}
+
 #[test]
 fn maze_interrupted_by_sigint_exits_130_and_resumes() {
     let (episodes, dir, out) = interrupted_maze(
@@ -266,9 +460,10 @@ fn maze_interrupted_by_sigint_exits_130_and_resumes() {
     assert!(stderr.contains("--resume"), "{stderr}");
     let done = checkpoint_episode(&dir);
     assert!(done < episodes);
-    // The logs are complete up to the checkpoint (the episode in progress is dropped on resume).
-    // Header plus one line per finished episode.
-    assert!(lines(&dir.join("episodes.csv")) as u64 > done);
+    // The run finished the episode in progress and checkpointed at that boundary: the log is
+    // the header plus exactly the finished episodes.
+    assert!(done >= 300, "checkpoint after {done} episodes");
+    assert_eq!(lines(&dir.join("episodes.csv")) as u64, done + 1);
     resume(&dir);
     assert_same(
         &straight_maze(episodes),
@@ -409,6 +604,8 @@ fn injected_nan_stops_with_the_module_and_episode_named() {
             "100",
             "--set",
             "learner.inject_nan_at_episode=40",
+            "--checkpoint-every",
+            "1",
             "--out",
         ])
         .arg(&dir)
@@ -424,8 +621,8 @@ fn injected_nan_stops_with_the_module_and_episode_named() {
     // The last good checkpoint (after episodes 0..=39) is kept; no NaN parameters are written.
     assert_eq!(checkpoint_episode(&dir), 40);
     assert!(!dir.join("params.json").exists());
-    let doc: serde_json::Value = serde_json::from_slice(&read(&dir, "checkpoint.json")).unwrap();
-    let q = doc["modules"]["learner"]["q"].as_array().unwrap();
+    let kept = checkpoint(&dir);
+    let q = kept.modules["learner"]["q"].as_array().unwrap();
     assert!(
         q.iter().all(serde_json::Value::is_f64),
         "a non-number in {q:?}"
