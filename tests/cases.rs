@@ -17,6 +17,9 @@
 //! included by cases live in `tests/cases/include/`; any other file directly in `tests/cases/`
 //! fails the test, so no case can be skipped by a misspelt name.
 
+#[path = "support/bad_agents.rs"]
+mod bad_agents;
+
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -276,4 +279,122 @@ fn locations_are_read_from_rendered_diagnostics() {
     let (path, line, col, shown) = primary_location(stderr).unwrap();
     assert_eq!((path.as_str(), line, col), ("tests/cases/a.agent", 12, 5));
     assert_eq!(shown.as_deref(), Some("module X y"));
+}
+
+/// Writes a generated case under `root` and runs `skyrs check` on its first file.
+fn check_generated(root: &Path, c: &bad_agents::Case) -> Option<String> {
+    let dir = root.join(&c.name);
+    let _ = std::fs::remove_dir_all(&dir);
+    for (name, bytes) in &c.files {
+        let path = dir.join(name);
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(&path, bytes).unwrap();
+    }
+    let main = dir.join(&c.files[0].0);
+    let run = check(main.to_str().unwrap(), &c.args);
+    let mut ex = Vec::new();
+    let mut expect = |what: String, held: bool| ex.push(Expectation { what, held });
+    let panicked = run.code == Some(101) || run.stderr.contains("panicked at");
+    expect("no panic, no abort".into(), !panicked && run.code.is_some());
+    expect("exit code 2".into(), run.code == Some(2));
+    expect(
+        "`error: ...` first".into(),
+        run.stderr.starts_with("error: "),
+    );
+    expect(
+        format!("contains: {}", c.expect),
+        run.stderr.contains(&c.expect),
+    );
+    match primary_location(&run.stderr) {
+        None => expect("a `--> FILE:LINE:COL` location".into(), false),
+        Some((path, line, col, shown)) => {
+            let in_case = path == "--set"
+                || c.files
+                    .iter()
+                    .any(|(f, _)| Path::new(&path) == dir.join(f).as_path());
+            expect(format!("location in the case's files: {path}"), in_case);
+            expect("the source line shown".into(), shown.is_some());
+            if let Some(at) = &c.at {
+                let (file, lc) = at.split_once(':').unwrap();
+                let got_file = if path == "--set" {
+                    "--set".to_string()
+                } else {
+                    Path::new(&path)
+                        .strip_prefix(&dir)
+                        .map_or(path.clone(), |p| p.display().to_string())
+                };
+                expect(
+                    format!("location {at}"),
+                    got_file == file && format!("{line}:{col}") == lc,
+                );
+            }
+        }
+    }
+    ex.iter().any(|e| !e.held).then(|| {
+        let mut shown = run.stderr.clone();
+        // A diagnostic of a huge line is cut for the report.
+        if shown.len() > 3000 {
+            shown.truncate(shown.floor_char_boundary(3000));
+        }
+        side_by_side(
+            &c.name,
+            &ex,
+            &Run {
+                code: run.code,
+                stdout: String::new(),
+                stderr: shown,
+            },
+        )
+    })
+}
+
+/// The generated corpus (tests/support/bad_agents.rs): hundreds of hostile scripts, among them
+/// nesting 100,000 deep and agents of 200,000 modules, each refused with exit 2 and a location.
+#[test]
+fn generated_hostile_agents_are_refused_with_a_location() {
+    let root = Path::new(env!("CARGO_TARGET_TMPDIR")).join("generated-cases");
+    let cases = bad_agents::all();
+    assert!(cases.len() >= 200, "only {} generated cases", cases.len());
+    // Two at a time: each is a process of its own.
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let failures = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..2 {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(c) = cases.get(i) else { break };
+                    if let Some(f) = check_generated(&root, c) {
+                        failures.lock().unwrap().push(f);
+                    }
+                    let _ = std::fs::remove_dir_all(root.join(&c.name));
+                }
+            });
+        }
+    });
+    let failures = failures.into_inner().unwrap();
+    assert!(
+        failures.is_empty(),
+        "{} of {} generated cases failed:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.concat()
+    );
+}
+
+/// An agent of 200,000 modules (and as many connections) passes `check`. Its time is measured
+/// in docs/reliability.md with the release binary; a test does not assert wall time.
+#[test]
+fn an_agent_of_200000_modules_checks() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("large-agent");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("ring.agent");
+    std::fs::write(&path, bad_agents::ring_of_counters(200_000)).unwrap();
+    let run = check(path.to_str().unwrap(), &[]);
+    assert_eq!(run.code, Some(0), "{}", run.stderr);
+    assert!(
+        run.stdout.contains("200000 modules, 200000 connections"),
+        "{}",
+        run.stdout
+    );
 }
