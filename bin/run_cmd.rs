@@ -4,18 +4,19 @@
 use crate::cli::{LoadArgs, RunArgs};
 use crate::{ExitCode, host};
 use indicatif::{ProgressBar, ProgressStyle};
-use skyrs_api::{ErrorKind, ModuleError, RunInfo};
+use skyrs_api::{ErrorKind, RunInfo};
 use skyrs_framework::output::write_atomic;
 use skyrs_framework::runtime::{
-    Boundary, CHECKPOINT_FILE, CHECKPOINT_JSON_FILE, Cadence, Checkpoint, CheckpointError, Params,
+    CHECKPOINT_FILE, CHECKPOINT_JSON_FILE, Cadence, Checkpoint, CheckpointError, Checkpointer,
+    Params,
 };
-use skyrs_framework::{Agent, Outcome, Runtime, RuntimeError};
+use skyrs_framework::{Agent, Outcome, Runtime};
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The module type whose `episode_start` marks the episode boundaries.
 const MANAGER_TYPE: &str = "LearningManager";
@@ -287,124 +288,6 @@ fn remove_stale_temporaries(dir: &Path) {
     }
 }
 
-/// What the boundary hook keeps track of.
-struct Checkpoints {
-    dir: PathBuf,
-    cadence: Cadence,
-    first_episode: u64,
-    /// The episodes the run ends after, if known (the last boundary always writes).
-    total: Option<u64>,
-    /// The episode in progress (the last boundary's).
-    episode: u64,
-    /// Episodes finished as of the checkpoint on disk, if any was written.
-    written: Option<u64>,
-    /// When the checkpoint on disk was written, or the run started.
-    last_write: Instant,
-    warned_unclean: bool,
-    last_sync: Option<Instant>,
-    /// The checkpoint on disk was written without syncing.
-    unsynced: bool,
-}
-
-/// How often a checkpoint is synced to disk (see `Checkpoints::write`).
-const SYNC_INTERVAL: Duration = Duration::from_secs(2);
-
-/// Replaces `path` by `contents` through a temporary file and a rename, so that a reader (or a
-/// resumed run) sees the old file or the new one, never a mix; `sync` also makes it durable.
-fn replace_file(path: &Path, contents: &[u8], sync: bool) -> std::io::Result<()> {
-    use std::io::Write;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map_or("out".into(), |n| n.to_string_lossy());
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(contents)?;
-        if sync {
-            f.sync_all()?;
-        }
-    }
-    std::fs::rename(&tmp, path)
-}
-
-impl Checkpoints {
-    fn at_boundary(&mut self, b: &Boundary<'_>) -> Result<(), RuntimeError> {
-        let episode = b.value.as_int().map_or(0, |e| e.max(0) as u64);
-        if episode == self.first_episode {
-            return Ok(()); // the state the run started from
-        }
-        // A learner that did not notice its own NaN: its parameters tell.
-        let params = Params::capture(b.modules());
-        if let Some(m) = params.first_non_finite() {
-            return Err(RuntimeError {
-                module: m.to_string(),
-                port: "parameters".into(),
-                error: ModuleError::diverged(format!(
-                    "its learned parameters hold NaN or infinity after episode {}",
-                    episode - 1
-                )),
-            });
-        }
-        self.episode = episode;
-        if !b.clean {
-            if !self.warned_unclean {
-                eprintln!(
-                    "warning: no checkpoint at episode {episode}: other events were queued with episode_start, so a resumed run could not re-create them"
-                );
-                self.warned_unclean = true;
-            }
-            return Ok(());
-        }
-        let due = b.interrupted
-            || self.cadence.due(
-                episode,
-                self.first_episode,
-                self.total,
-                self.last_write.elapsed(),
-            );
-        if due {
-            let checkpoint = Checkpoint::capture(episode, b.modules());
-            self.write(&checkpoint).map_err(|e| RuntimeError {
-                module: "checkpoint".into(),
-                port: "write".into(),
-                error: ModuleError::new(e),
-            })?;
-        }
-        Ok(())
-    }
-
-    fn write(&mut self, checkpoint: &Checkpoint) -> Result<(), String> {
-        let path = self.dir.join(CHECKPOINT_FILE);
-        // Write-then-rename survives a killed process either way; syncing (which takes
-        // milliseconds, longer than a maze episode) is what survives a power cut, so it is
-        // done at most every SYNC_INTERVAL and for the last checkpoint of a run.
-        let sync = self.last_sync.is_none_or(|t| t.elapsed() >= SYNC_INTERVAL);
-        replace_file(&path, &checkpoint.to_bytes(), sync)
-            .map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
-        if sync {
-            self.last_sync = Some(Instant::now());
-        }
-        self.written = Some(checkpoint.episode);
-        self.last_write = Instant::now();
-        self.unsynced = !sync;
-        Ok(())
-    }
-
-    /// At the end of a run: makes the checkpoint on disk durable.
-    fn flush(&mut self) -> Result<(), String> {
-        if !self.unsynced {
-            return Ok(());
-        }
-        let path = self.dir.join(CHECKPOINT_FILE);
-        std::fs::File::open(&path)
-            .and_then(|f| f.sync_all())
-            .map_err(|e| format!("cannot sync `{}`: {e}", path.display()))?;
-        self.unsynced = false;
-        Ok(())
-    }
-}
-
 fn execute(p: Prepared, quiet: bool) -> ExitCode {
     let Prepared {
         mut runtime,
@@ -414,18 +297,12 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
         first_episode,
         episodes_total,
     } = p;
-    let checkpoints = Rc::new(RefCell::new(Checkpoints {
-        dir: out_dir.clone(),
-        cadence: Cadence::from_count(settings.checkpoint_every),
+    let checkpoints = Rc::new(RefCell::new(Checkpointer::new(
+        out_dir.clone(),
+        Cadence::from_count(settings.checkpoint_every),
         first_episode,
-        total: episodes_total,
-        episode: first_episode,
-        written: (first_episode > 0).then_some(first_episode),
-        last_write: Instant::now(),
-        warned_unclean: false,
-        last_sync: None,
-        unsynced: false,
-    }));
+        episodes_total,
+    )));
     match &manager {
         Some(m) => {
             let hook = checkpoints.clone();

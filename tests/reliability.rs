@@ -5,10 +5,12 @@
 
 #[path = "support/agent_fuzz.rs"]
 mod agent_fuzz;
+#[path = "support/checkpoint_fuzz.rs"]
+mod checkpoint_fuzz;
 #[path = "support/refused.rs"]
 mod refused;
 
-use agent_fuzz::{Mutator, Verdict, check_agent_text};
+use agent_fuzz::{Generator, Mutator, Verdict, check_agent_text, check_agent_text_with};
 use refused::refused;
 use skyrs_framework::runtime::{CHECKPOINT_FILE, Checkpoint};
 use std::collections::HashMap;
@@ -254,19 +256,43 @@ fn maze_with_sparse_checkpoints_killed_and_resumed_matches() {
     );
 }
 
-/// The default cadence (by wall time, and after the first episode) also leaves a checkpoint a
-/// killed run resumes from to the same outputs.
+/// The default cadence (by wall time) leaves a checkpoint that a killed run resumes from to
+/// the same outputs: the run is killed some episodes after its first timed checkpoint, resumed
+/// to a count past it, and compared with a run started with that count.
 #[test]
 fn maze_with_default_checkpoints_killed_and_resumed_matches() {
-    let (episodes, dir, _) = interrupted_maze("sigkill-default", |c| c.kill().unwrap(), &[]);
+    let dir = scratch("sigkill-default");
+    let mut child = skyrs()
+        .args(["run", MAZE, "--quiet", "--episodes", "100000000", "--out"])
+        .arg(&dir)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while !dir.join(CHECKPOINT_FILE).exists() {
+        assert!(Instant::now() < deadline, "no timed checkpoint");
+        assert!(child.try_wait().unwrap().is_none(), "the run ended");
+        std::thread::sleep(Duration::from_millis(20));
+    }
     let done = checkpoint_episode(&dir);
-    assert!(
-        done >= 1 && done < episodes,
-        "checkpoint after {done} episodes"
-    );
-    resume(&dir);
+    while lines(&dir.join("episodes.csv")) < done as usize + 50 {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // Killed before the next timed checkpoint (5 s later).
+    assert_eq!(checkpoint_episode(&dir), done);
+    let total = done + 100;
+    run_to_end(&[
+        "run",
+        "--resume",
+        dir.to_str().unwrap(),
+        "--quiet",
+        "--episodes",
+        &total.to_string(),
+    ]);
     assert_same(
-        &straight_maze(episodes),
+        &straight_maze(total),
         &dir,
         &["episodes.csv", "params.json"],
     );
@@ -647,6 +673,8 @@ fn humanoid_killed_and_resumed_matches_a_straight_run() {
         "4",
         "--set",
         "task.max_time=1",
+        "--checkpoint-every",
+        "1",
     ];
     let straight = scratch("humanoid-straight");
     let mut a = args.to_vec();
@@ -776,7 +804,87 @@ fn thousands_of_mutated_agents_never_crash_the_loader() {
     );
 }
 
-/// The stable-Rust fuzz driver (the cargo-fuzz target's body in a random loop), for long runs:
+/// Loads `rounds` generated agents (or until `until`) from `seed`; as `mutation_rounds`.
+fn generated_rounds(
+    seed: u64,
+    rounds: usize,
+    until: Option<Instant>,
+) -> (usize, usize, usize, Vec<String>) {
+    let search = repo().join("agents");
+    let path = search.join("generated.agent");
+    let mut g = Generator::new(seed);
+    let (mut loaded, mut rejected, mut done) = (0, 0, 0);
+    let mut failures = Vec::new();
+    while done < rounds && until.is_none_or(|t| Instant::now() < t) {
+        let (text, sets) = g.agent();
+        match check_agent_text_with(&path, &text, &search, &sets) {
+            Ok(Verdict::Loaded) => loaded += 1,
+            Ok(Verdict::Rejected) => rejected += 1,
+            Err(why) if failures.len() < 5 => {
+                let shown: String = text.chars().take(4000).collect();
+                failures.push(format!(
+                    "generated agent {done} (seed {seed}): {why}\n--set {sets:?}\n--- text ---\n{shown}\n------------"
+                ));
+            }
+            Err(_) => {}
+        }
+        done += 1;
+    }
+    (done, loaded, rejected, failures)
+}
+
+/// Resumes the maze from `rounds` damaged checkpoints (or until `until`) from `seed`.
+/// Returns (rounds, accepted, refused) and the panics.
+fn checkpoint_rounds(
+    seed: u64,
+    rounds: usize,
+    until: Option<Instant>,
+) -> (usize, usize, usize, Vec<String>) {
+    let dir = scratch(&format!("checkpoint-fuzz-{seed}"));
+    let base = checkpoint_fuzz::Seed::new(&dir.join("seed"));
+    let mut m = Mutator::new(seed);
+    let (mut accepted, mut refused, mut done) = (0, 0, 0);
+    let mut failures = Vec::new();
+    while done < rounds && until.is_none_or(|t| Instant::now() < t) {
+        match checkpoint_fuzz::one_round(&base, &mut m, &dir.join("run")) {
+            Ok(true) => accepted += 1,
+            Ok(false) => refused += 1,
+            Err(why) if failures.len() < 5 => failures.push(format!(
+                "damaged checkpoint {done} (seed {seed}): panicked: {why}"
+            )),
+            Err(_) => {}
+        }
+        done += 1;
+    }
+    (done, accepted, refused, failures)
+}
+
+/// The structure-aware generator: agents with nesting, composite chains, sizes and `--set`
+/// texts drawn on both sides of the loader's limits.
+#[test]
+fn generated_agents_never_crash_the_loader() {
+    let (done, loaded, rejected, failures) = generated_rounds(0x6e4e_0001, 1500, None);
+    eprintln!("{done} generated agents: {loaded} loaded, {rejected} rejected with a diagnostic");
+    assert!(failures.is_empty(), "{}", failures.join("\n\n"));
+    assert!(
+        rejected > done / 2,
+        "generator too tame: {rejected} of {done} rejected"
+    );
+}
+
+#[test]
+fn damaged_checkpoints_are_refused_or_resumed_never_a_panic() {
+    let (done, accepted, refused, failures) = checkpoint_rounds(0xc4e6_0001, 300, None);
+    eprintln!("{done} damaged checkpoints: {accepted} resumed, {refused} refused");
+    assert!(failures.is_empty(), "{}", failures.join("\n\n"));
+    assert!(
+        refused > done / 3,
+        "damage too tame: {refused} of {done} refused"
+    );
+}
+
+/// The stable-Rust fuzz driver: the mutation test's body, the generator's and the damaged
+/// checkpoints' in turn, in a loop, for long runs:
 ///
 ///     SKYRS_FUZZ_SECS=600 SKYRS_FUZZ_SEED=1 cargo test --release --test reliability -- --ignored --nocapture fuzz_for_a_while
 #[test]
@@ -791,11 +899,37 @@ fn fuzz_for_a_while() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(1);
     let start = Instant::now();
-    let (done, loaded, rejected, failures) =
-        mutation_rounds(seed, usize::MAX, Some(start + Duration::from_secs(secs)));
+    let end = start + Duration::from_secs(secs);
+    let mut totals = [(0, 0, 0); 3];
+    let mut failures = Vec::new();
+    let mut batch = 0u64;
+    while Instant::now() < end && failures.is_empty() {
+        let s = seed.wrapping_mul(1_000_003).wrapping_add(batch);
+        let kind = (batch % 3) as usize;
+        let (done, a, b, f) = match kind {
+            0 => mutation_rounds(s, 2000, Some(end)),
+            1 => generated_rounds(s, 500, Some(end)),
+            _ => checkpoint_rounds(s, 100, Some(end)),
+        };
+        totals[kind].0 += done;
+        totals[kind].1 += a;
+        totals[kind].2 += b;
+        failures.extend(f);
+        batch += 1;
+    }
+    let [m, g, c] = totals;
     eprintln!(
-        "fuzz: {done} inputs in {:.0} s (seed {seed}): {loaded} loaded, {rejected} rejected, {} failing",
+        "fuzz: {:.0} s (seed {seed}): {} mutated agents ({} loaded, {} rejected), {} generated agents ({} loaded, {} rejected), {} damaged checkpoints ({} resumed, {} refused); {} failing",
         start.elapsed().as_secs_f64(),
+        m.0,
+        m.1,
+        m.2,
+        g.0,
+        g.1,
+        g.2,
+        c.0,
+        c.1,
+        c.2,
         failures.len()
     );
     assert!(failures.is_empty(), "{}", failures.join("\n\n"));

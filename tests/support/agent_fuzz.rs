@@ -29,11 +29,21 @@ pub enum Verdict {
 /// Loads `text` as if it were the file `path` (includes resolve from its folder, then from
 /// `search`). `Err` explains a panic or a diagnostic without a span.
 pub fn check_agent_text(path: &Path, text: &str, search: &Path) -> Result<Verdict, String> {
+    check_agent_text_with(path, text, search, &[])
+}
+
+/// As [`check_agent_text`], with `--set` texts.
+pub fn check_agent_text_with(
+    path: &Path,
+    text: &str,
+    search: &Path,
+    overrides: &[String],
+) -> Result<Verdict, String> {
     let options = LoadOptions {
         search: SearchPath {
             dirs: vec![search.to_path_buf()],
         },
-        overrides: Vec::new(),
+        overrides: overrides.to_vec(),
         seed: 1,
     };
     let outcome = catch_unwind(AssertUnwindSafe(|| {
@@ -183,5 +193,218 @@ impl Mutator {
             }
         }
         chars.into_iter().collect()
+    }
+}
+
+/// Module types and port names the generator draws from: real ones mostly, so that generated
+/// agents get past name resolution into type, port and config checks.
+const TYPES: &[&str] = &[
+    "Counter",
+    "Constant",
+    "Printer",
+    "LearningManager",
+    "EpisodeLogger",
+    "ActionLogger",
+    "RewardAccumulator",
+    "TabularQ",
+    "MazeTask",
+    "Countr",
+];
+const PORTS: &[&str] = &[
+    "reached",
+    "tick",
+    "reset",
+    "count",
+    "real",
+    "int",
+    "in",
+    "episode_start",
+    "episode_end",
+    "end_of_episode",
+    "return",
+    "row",
+    "columns",
+    "state",
+    "action",
+    "reward",
+    "sum",
+    "nope",
+];
+const KEYS: &[&str] = &[
+    "limit", "value", "label", "episodes", "file", "names", "states", "actions", "gamma", "alpha",
+    "init", "decay", "map", "start", "bogus",
+];
+
+/// A structure-aware generator: agents written from the grammar (modules, configs, connections,
+/// composites with exports, `--set` texts), with nesting depths and sizes drawn on both sides
+/// of the loader's limits, so that deep values, long composite chains and large scopes are
+/// produced often instead of by luck.
+pub struct Generator {
+    rng: Mutator,
+}
+
+impl Generator {
+    pub fn new(seed: u64) -> Self {
+        Self {
+            rng: Mutator::new(seed),
+        }
+    }
+
+    fn pick<'a>(&mut self, xs: &[&'a str]) -> &'a str {
+        xs[self.rng.below(xs.len())]
+    }
+
+    /// A nesting depth: usually small, sometimes around the limit (64), now and then far past.
+    fn depth(&mut self) -> usize {
+        match self.rng.below(10) {
+            0..=5 => self.rng.below(4),
+            6..=8 => 60 + self.rng.below(10),
+            _ => 100 + self.rng.below(3000),
+        }
+    }
+
+    fn scalar(&mut self) -> String {
+        match self.rng.below(12) {
+            0 => "true".into(),
+            1 => "-1".into(),
+            2 => "9223372036854775807".into(),
+            3 => "-9223372036854775808".into(),
+            4 => "1e308".into(),
+            5 => "0.5".into(),
+            6 => "\"../x.csv\"".into(),
+            7 => "\"run.json\"".into(),
+            8 => "\"a\\\"b\"".into(),
+            9 => format!("{}", self.rng.below(100)),
+            10 => "\"\"".into(),
+            _ => format!("\"{}\"", self.pick(KEYS)),
+        }
+    }
+
+    /// A value nested `depth` levels (lists and blocks mixed).
+    fn value(&mut self, depth: usize) -> String {
+        let mut open = String::new();
+        let mut close = String::new();
+        for _ in 0..depth {
+            if self.rng.below(2) == 0 {
+                open.push('(');
+                close.insert(0, ')');
+            } else {
+                open.push_str(&format!("{{ {} = ", self.pick(KEYS)));
+                close.insert_str(0, " }");
+            }
+        }
+        let mut inner = self.scalar();
+        if self.rng.below(3) == 0 {
+            inner = format!("{inner}, {}", self.scalar());
+            if !open.ends_with('(') {
+                inner = format!("({inner})");
+            }
+        }
+        format!("{open}{inner}{close}")
+    }
+
+    fn config(&mut self, target: &str) -> String {
+        let n = 1 + self.rng.below(3);
+        let entries: Vec<String> = (0..n)
+            .map(|_| {
+                let d = self.depth();
+                format!("{} = {}", self.pick(KEYS), self.value(d))
+            })
+            .collect();
+        format!("{target}.config = {{ {} }}\n", entries.join(", "))
+    }
+
+    /// Statements of one scope naming modules `prefix0`.. (`names` of them).
+    fn scope(&mut self, out: &mut String, names: usize, composites: &[String], prefix: &str) {
+        for i in 0..names {
+            let ty = if !composites.is_empty() && self.rng.below(4) == 0 {
+                composites[self.rng.below(composites.len())].clone()
+            } else {
+                self.pick(TYPES).to_string()
+            };
+            out.push_str(&format!("module {ty} {prefix}{i}\n"));
+        }
+        let statements = names + self.rng.below(names + 2);
+        for _ in 0..statements {
+            let a = format!("{prefix}{}", self.rng.below(names + 1));
+            let b = format!("{prefix}{}", self.rng.below(names + 1));
+            match self.rng.below(3) {
+                0 => out.push_str(&self.config(&a)),
+                _ => out.push_str(&format!(
+                    "connect {a}.{}, {b}.{}\n",
+                    self.pick(PORTS),
+                    self.pick(PORTS)
+                )),
+            }
+        }
+    }
+
+    /// One generated agent and the `--set` texts to load it with.
+    pub fn agent(&mut self) -> (String, Vec<String>) {
+        let mut out = String::new();
+        // Composites: a chain (each using the next) of a length around the depth limit or
+        // short, some textually nested, with exports.
+        let chain = match self.rng.below(6) {
+            0 => 60 + self.rng.below(10),
+            1 => self.rng.below(200),
+            _ => self.rng.below(4),
+        };
+        let mut composites = Vec::new();
+        for c in (0..chain).rev() {
+            let name = format!("C{c}");
+            let nest = if self.rng.below(5) == 0 {
+                self.depth()
+            } else {
+                0
+            };
+            out.push_str(&"composite Wrap { ".repeat(nest));
+            out.push_str(&format!("composite {name} {{\n"));
+            let inner: Vec<String> = composites.last().cloned().into_iter().collect();
+            let n = 1 + self.rng.below(3);
+            self.scope(&mut out, n, &inner, "m");
+            for _ in 0..self.rng.below(3) {
+                let m = self.rng.below(n + 1);
+                if self.rng.below(2) == 0 {
+                    out.push_str(&format!(
+                        "export m{m}.{} as p{}\n",
+                        self.pick(PORTS),
+                        self.rng.below(3)
+                    ));
+                } else {
+                    out.push_str(&format!(
+                        "export m{m}.config.{} as k{}\n",
+                        self.pick(KEYS),
+                        self.rng.below(3)
+                    ));
+                }
+            }
+            out.push_str("}\n");
+            out.push_str(&"}\n".repeat(nest));
+            if nest == 0 {
+                composites.push(name);
+            }
+        }
+        let names = match self.rng.below(20) {
+            0 => 1000 + self.rng.below(4000),
+            _ => 1 + self.rng.below(12),
+        };
+        self.scope(&mut out, names, &composites, "x");
+        let mut sets = Vec::new();
+        for _ in 0..self.rng.below(3) {
+            let path_len = if self.rng.below(8) == 0 {
+                60 + self.rng.below(100)
+            } else {
+                1 + self.rng.below(2)
+            };
+            let path: Vec<&str> = (0..path_len).map(|_| self.pick(KEYS)).collect();
+            let d = self.depth();
+            sets.push(format!(
+                "x{}.{}={}",
+                self.rng.below(names + 1),
+                path.join("."),
+                self.value(d)
+            ));
+        }
+        (out, sets)
     }
 }

@@ -249,8 +249,9 @@ pub const CHECKPOINT_INTERVAL: std::time::Duration = std::time::Duration::from_s
 pub enum Cadence {
     /// When the number of episodes done is a multiple of N (`--checkpoint-every N`).
     Every(u64),
-    /// At the first boundary after the run (or resume) starts, at the last one (before the
-    /// last episode), and otherwise once this much wall time has passed since the last write.
+    /// At the last boundary (before the last episode), and otherwise once this much wall time
+    /// has passed since the last write (or the start). A run killed within its first interval
+    /// has no checkpoint and starts again; an interrupted one checkpoints where it stops.
     Timed(std::time::Duration),
 }
 
@@ -276,9 +277,8 @@ impl Cadence {
         match *self {
             Cadence::Every(n) => episode.is_multiple_of(n),
             Cadence::Timed(interval) => {
-                episode == first_episode + 1
-                    || total.is_some_and(|t| episode + 1 == t)
-                    || since >= interval
+                episode > first_episode
+                    && (total.is_some_and(|t| episode + 1 == t) || since >= interval)
             }
         }
     }
@@ -447,13 +447,13 @@ mod tests {
         assert!(!every.due(15, 0, Some(100), Duration::from_secs(60)));
         let timed = Cadence::from_count(None);
         let short = Duration::from_millis(10);
-        // The first boundary after the start (or the resume), the last one, then by time.
-        assert!(timed.due(1, 0, Some(500), short));
-        assert!(timed.due(41, 40, Some(500), short));
+        // The last boundary, then by time; never the boundary the run started from.
         assert!(timed.due(499, 0, Some(500), short));
-        assert!(!timed.due(2, 0, Some(500), short));
+        assert!(!timed.due(1, 0, Some(500), short));
+        assert!(!timed.due(41, 40, Some(500), short));
         assert!(!timed.due(2, 0, None, short));
         assert!(timed.due(2, 0, None, CHECKPOINT_INTERVAL));
+        assert!(!timed.due(40, 40, Some(41), CHECKPOINT_INTERVAL));
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! Running a built graph.
 
 pub mod checkpoint;
+pub mod checkpointer;
 pub mod executor;
 pub mod plan;
 
@@ -8,5 +9,6 @@ pub use checkpoint::{
     CHECKPOINT_FILE, CHECKPOINT_INTERVAL, CHECKPOINT_JSON_FILE, Cadence, Checkpoint,
     CheckpointError, Params,
 };
+pub use checkpointer::Checkpointer;
 pub use executor::{Boundary, Outcome, Runtime, RuntimeError};
 pub use plan::Plan;
