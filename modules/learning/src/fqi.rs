@@ -245,20 +245,105 @@ fn hex_to_bits(hex: &str) -> Option<Vec<f64>> {
         .collect()
 }
 
+/// An episode by columns: every state's features in one hex string (`x_bits`, cut by
+/// `x_lens`), and each field of the samples as one list. An object per state and per sample
+/// (the layout `episode_from_json` also reads) costs a map and its keys each, which made
+/// copying the stored episodes for a checkpoint most of the checkpoint's time.
 fn episode_to_json(e: &Episode) -> serde_json::Value {
+    use serde_json::Value as J;
+    let all: Vec<f64> = e.states.iter().flat_map(|s| s.x.iter().copied()).collect();
+    let column = |f: &dyn Fn(&Sample) -> J| J::Array(e.samples.iter().map(f).collect());
     serde_json::json!({
         "ret": e.ret,
-        "states": e.states.iter().map(|s| serde_json::json!({ "x_bits": bits_to_hex(&s.x), "sel": s.sel })).collect::<Vec<_>>(),
-        "samples": e.samples.iter().map(|s| serde_json::json!({
-            "x": s.x, "space": s.u.space, "index": s.u.index, "params": s.u.params, "reward": s.reward, "next": s.next,
-        })).collect::<Vec<_>>(),
+        "x_bits": bits_to_hex(&all),
+        "x_lens": e.states.iter().map(|s| s.x.len()).collect::<Vec<_>>(),
+        "sel": e.states.iter().map(|s| s.sel.as_ref().map_or(J::Null, |sel| sel.as_slice().into())).collect::<Vec<_>>(),
+        "sample_x": column(&|s| s.x.into()),
+        "sample_space": column(&|s| s.u.space.into()),
+        "sample_index": column(&|s| s.u.index.into()),
+        "sample_params": column(&|s| s.u.params.as_slice().into()),
+        "sample_reward": column(&|s| s.reward.into()),
+        "sample_next": column(&|s| s.next.map_or(J::Null, Into::into)),
+    })
+}
+
+/// Reads [`episode_to_json`]'s columns.
+fn episode_from_columns(v: &serde_json::Value) -> Result<Episode, serde_json::Error> {
+    use serde::Deserialize;
+    use serde::de::Error;
+    let hex = v["x_bits"]
+        .as_str()
+        .ok_or_else(|| serde_json::Error::custom("`x_bits` is not a string"))?;
+    let all = hex_to_bits(hex)
+        .ok_or_else(|| serde_json::Error::custom("`x_bits` is not hex f64 bits"))?;
+    let lens = Vec::<usize>::deserialize(&v["x_lens"])?;
+    let sel = Vec::<Option<Vec<i64>>>::deserialize(&v["sel"])?;
+    if lens.iter().try_fold(0usize, |a, &n| a.checked_add(n)) != Some(all.len())
+        || sel.len() != lens.len()
+    {
+        return Err(serde_json::Error::custom(
+            "`x_lens` and `sel` do not match the stored features",
+        ));
+    }
+    let mut at = 0;
+    let states = lens
+        .iter()
+        .zip(sel)
+        .map(|(&n, sel)| {
+            at += n;
+            StoredState {
+                x: all[at - n..at].to_vec(),
+                sel,
+            }
+        })
+        .collect();
+    let x = Vec::<usize>::deserialize(&v["sample_x"])?;
+    let space = Vec::<usize>::deserialize(&v["sample_space"])?;
+    let index = Vec::<usize>::deserialize(&v["sample_index"])?;
+    let params = Vec::<Vec<f64>>::deserialize(&v["sample_params"])?;
+    let reward = Vec::<f64>::deserialize(&v["sample_reward"])?;
+    let next = Vec::<Option<usize>>::deserialize(&v["sample_next"])?;
+    let n = x.len();
+    if [
+        space.len(),
+        index.len(),
+        params.len(),
+        reward.len(),
+        next.len(),
+    ] != [n; 5]
+    {
+        return Err(serde_json::Error::custom(
+            "the sample columns differ in length",
+        ));
+    }
+    let samples = (0..n)
+        .zip(params)
+        .map(|(i, params)| Sample {
+            x: x[i],
+            u: Action {
+                space: space[i],
+                index: index[i],
+                params,
+            },
+            reward: reward[i],
+            next: next[i],
+        })
+        .collect();
+    Ok(Episode {
+        ret: f64::deserialize(&v["ret"])?,
+        states,
+        samples,
     })
 }
 
 fn episode_from_json(v: &serde_json::Value) -> Result<Episode, serde_json::Error> {
     use serde::Deserialize;
     use serde::de::Error;
-    /// `x_bits` as written since session 4; `x`, a list of numbers, in older checkpoints.
+    if v.get("x_lens").is_some() {
+        return episode_from_columns(v);
+    }
+    /// The layout of earlier checkpoints, an object per state and per sample: `x_bits`, or
+    /// `x`, a list of numbers, in the oldest.
     #[derive(serde::Deserialize)]
     struct S {
         #[serde(default)]
@@ -536,20 +621,35 @@ mod tests {
                 next: Some(1),
             }],
         };
-        assert_eq!(episode_from_json(&episode_to_json(&ep)).unwrap(), ep);
-        // Checkpoints written before the features were stored as bits still load.
-        let mut old = episode_to_json(&ep);
-        for (s, state) in old["states"]
-            .as_array_mut()
-            .unwrap()
-            .iter_mut()
-            .zip(&ep.states)
-        {
-            let obj = s.as_object_mut().unwrap();
-            obj.remove("x_bits");
-            obj.insert("x".into(), serde_json::json!(state.x));
-        }
-        assert_eq!(episode_from_json(&old).unwrap(), ep);
+        let columns = episode_to_json(&ep);
+        assert_eq!(columns["x_lens"], serde_json::json!([2, 2]));
+        assert_eq!(columns["sample_next"], serde_json::json!([1]));
+        assert_eq!(episode_from_json(&columns).unwrap(), ep);
+        // Columns that do not fit each other are refused, not cut.
+        let mut bad = columns.clone();
+        bad["x_lens"] = serde_json::json!([2, 3]);
+        assert!(episode_from_json(&bad).is_err());
+        let mut bad = columns.clone();
+        bad["sample_reward"] = serde_json::json!([]);
+        assert!(episode_from_json(&bad).is_err());
+        // The layouts of earlier checkpoints, an object per state and per sample, with the
+        // features as bits or (the oldest) as numbers, still load.
+        let sample = serde_json::json!({ "x": 0, "space": 2, "index": 4, "params": [0.1, -0.1], "reward": 1.5, "next": 1 });
+        let objects = |x_of: &dyn Fn(&StoredState) -> (&'static str, serde_json::Value)| {
+            let states: Vec<serde_json::Value> = ep
+                .states
+                .iter()
+                .map(|s| {
+                    let (k, v) = x_of(s);
+                    serde_json::json!({ k: v, "sel": s.sel })
+                })
+                .collect();
+            serde_json::json!({ "ret": 1.5, "states": states, "samples": [sample.clone()] })
+        };
+        let bits = objects(&|s| ("x_bits", bits_to_hex(&s.x).into()));
+        assert_eq!(episode_from_json(&bits).unwrap(), ep);
+        let numbers = objects(&|s| ("x", serde_json::json!(s.x)));
+        assert_eq!(episode_from_json(&numbers).unwrap(), ep);
     }
 
     #[test]
