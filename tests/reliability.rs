@@ -870,6 +870,10 @@ fn generated_agents_never_crash_the_loader() {
         rejected > done / 2,
         "generator too tame: {rejected} of {done} rejected"
     );
+    assert!(
+        loaded > done / 20,
+        "generator too wild: {loaded} of {done} loaded"
+    );
 }
 
 #[test]

@@ -339,8 +339,56 @@ impl Generator {
         }
     }
 
+    /// A valid agent of `n` counters in a ring, in composites nested `depth` instances deep
+    /// (each exporting its counter's ports and `limit`), with configs and `--set` texts that
+    /// mostly fit: so that generated agents also load, build and pass every check, and the
+    /// limits are met from the valid side too.
+    fn tame(&mut self) -> (String, Vec<String>) {
+        let depth = match self.rng.below(4) {
+            0 => 60 + self.rng.below(8),
+            _ => self.rng.below(4),
+        };
+        let mut out = String::new();
+        for c in (0..depth).rev() {
+            let inner = if c + 1 == depth {
+                "Counter".to_string()
+            } else {
+                format!("K{}", c + 1)
+            };
+            out.push_str(&format!(
+                "composite K{c} {{\n module {inner} k\n export k.reached as reached\n export k.tick as tick\n export k.config.limit as limit\n}}\n"
+            ));
+        }
+        let ty = if depth > 0 { "K0" } else { "Counter" };
+        let n = match self.rng.below(10) {
+            0 => 1000 + self.rng.below(9000),
+            _ => 1 + self.rng.below(20),
+        };
+        for i in 0..n {
+            out.push_str(&format!("module {ty} x{i}\n"));
+        }
+        for i in 0..n {
+            out.push_str(&format!("connect x{i}.reached, x{}.tick\n", (i + 1) % n));
+            if self.rng.below(3) == 0 {
+                let limit = if self.rng.below(10) == 0 {
+                    self.scalar()
+                } else {
+                    self.rng.below(10).to_string()
+                };
+                out.push_str(&format!("x{i}.config = {{ limit = {limit} }}\n"));
+            }
+        }
+        let sets = (0..self.rng.below(3))
+            .map(|_| format!("x{}.limit={}", self.rng.below(n + 1), self.rng.below(5)))
+            .collect();
+        (out, sets)
+    }
+
     /// One generated agent and the `--set` texts to load it with.
     pub fn agent(&mut self) -> (String, Vec<String>) {
+        if self.rng.below(3) == 0 {
+            return self.tame();
+        }
         let mut out = String::new();
         // Composites: a chain (each using the next) of a length around the depth limit or
         // short, some textually nested, with exports.
