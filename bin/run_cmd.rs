@@ -163,7 +163,7 @@ fn prepare_resume(args: &RunArgs, dir: &Path) -> Result<Prepared, Refused> {
     let resolved = read("agent.resolved")?;
     let checkpoint = Checkpoint::read_dir(dir).map_err(|e| match e {
         CheckpointError::Missing(m) => Refused(format!(
-            "error: {m}\n  = note: a run writes its first checkpoint when its first episode ends; start it again instead"
+            "error: {m}\n  = note: a run writes its first checkpoint after 5 s, before its last episode or on Ctrl-C (or per --checkpoint-every); start it again instead"
         )),
         CheckpointError::Corrupt(m) => Refused(format!(
             "error: the checkpoint is unusable: {m}\n  = hint: the run cannot be resumed from it; start it again (with another --out to keep this directory)"
