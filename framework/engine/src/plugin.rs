@@ -558,6 +558,16 @@ fn with_sources(e: &dyn std::error::Error) -> String {
 mod tests {
     use super::*;
 
+    #[test]
+    fn an_open_error_keeps_the_systems_reason() {
+        // libloading's own error says only "dlopen failed"; the reason is its source.
+        // SAFETY: the path does not exist, so no library (and no initialiser) is loaded.
+        let e = unsafe { Library::new("/nonexistent/libskyrs_nothing.so") }.unwrap_err();
+        let text = with_sources(&e);
+        assert!(text.starts_with("dlopen failed: "), "{text}");
+        assert!(text.contains("No such file or directory"), "{text}");
+    }
+
     fn host() -> AbiInfo {
         AbiInfo::host()
     }
