@@ -1,9 +1,14 @@
 //! Running a built graph.
 
 pub mod checkpoint;
+pub mod checkpointer;
 pub mod executor;
 pub mod plan;
 
-pub use checkpoint::{Checkpoint, Params};
+pub use checkpoint::{
+    CHECKPOINT_FILE, CHECKPOINT_INTERVAL, CHECKPOINT_JSON_FILE, Cadence, Checkpoint,
+    CheckpointError, Params,
+};
+pub use checkpointer::Checkpointer;
 pub use executor::{Boundary, Outcome, Runtime, RuntimeError};
 pub use plan::Plan;
