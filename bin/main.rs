@@ -6,6 +6,7 @@ mod cli;
 mod host;
 mod modules_cmd;
 mod plot_cmd;
+mod progress;
 mod report;
 mod results;
 mod run_cmd;

@@ -35,10 +35,15 @@ pub fn plot_dir(dir: &Path, manual: Option<&Path>) -> Result<Vec<PathBuf>, Strin
 
 /// `learning-curve.svg` of one run.
 pub fn learning_curve(dir: &Path) -> Result<PathBuf, String> {
-    let table = EpisodeTable::read(&dir.join("episodes.csv"))?;
+    learning_curve_of(dir, "episodes.csv")
+}
+
+/// `learning-curve.svg` from the run's episode log `log` (an `EpisodeLogger`'s `file`).
+pub fn learning_curve_of(dir: &Path, log: &str) -> Result<PathBuf, String> {
+    let table = EpisodeTable::read(&dir.join(log))?;
     let returns = table
         .column("return")
-        .ok_or("episodes.csv has no `return` column")?;
+        .ok_or_else(|| format!("{log} has no `return` column"))?;
     let chart = Chart {
         title: format!("learning curve — {}", dir.display()),
         x_label: "episode".into(),

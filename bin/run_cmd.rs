@@ -2,12 +2,12 @@
 //! boundaries, `--resume`, `--load`, `--greedy`, Ctrl-C (docs/reliability.md).
 
 use crate::cli::{LoadArgs, RunArgs};
+use crate::progress::{AgentFacts, Display, MANAGER_TYPE};
 use crate::{ExitCode, host};
-use indicatif::{ProgressBar, ProgressStyle};
 use skyrs_api::{ErrorKind, ModuleError, RunInfo};
 use skyrs_framework::output::write_atomic;
 use skyrs_framework::runtime::{Boundary, Checkpoint, Params};
-use skyrs_framework::{Agent, Outcome, Runtime, RuntimeError};
+use skyrs_framework::{Outcome, Runtime, RuntimeError};
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
@@ -15,8 +15,6 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-/// The module type whose `episode_start` marks the episode boundaries.
-const MANAGER_TYPE: &str = "LearningManager";
 const BOUNDARY_SIGNAL: &str = "episode_start";
 
 /// A run's options, kept in `run.json` so that `--resume` can continue with the same ones.
@@ -74,6 +72,7 @@ pub fn run(args: &RunArgs) -> ExitCode {
 struct Prepared {
     runtime: Runtime,
     manager: Option<String>,
+    facts: AgentFacts,
     settings: Settings,
     out_dir: PathBuf,
     /// The episode the run starts with (0, or the checkpoint's).
@@ -108,7 +107,8 @@ fn prepare_fresh(args: &RunArgs) -> Result<Prepared, Refused> {
     })?;
     // A stale checkpoint in a reused `--out` folder must not be resumed with this run's logs.
     let _ = std::fs::remove_file(out_dir.join("checkpoint.json"));
-    let manager = manager_of(&agent);
+    let facts = AgentFacts::of(&agent);
+    let manager = facts.managers.first().cloned();
     let mut runtime = agent.into_runtime(run_info(&settings, &out_dir));
     if let (Some(params), Some(file)) = (params, &args.load) {
         let missing = params
@@ -124,6 +124,7 @@ fn prepare_fresh(args: &RunArgs) -> Result<Prepared, Refused> {
     Ok(Prepared {
         runtime,
         manager,
+        facts,
         settings,
         out_dir,
         first_episode: 0,
@@ -170,7 +171,8 @@ fn prepare_resume(args: &RunArgs, dir: &Path) -> Result<Prepared, Refused> {
     let mut load = settings.load_args();
     load.set.clear();
     let agent = host::load_text(&load, &resolved).map_err(|f| Refused(f.render()))?;
-    let manager = manager_of(&agent);
+    let facts = AgentFacts::of(&agent);
+    let manager = facts.managers.first().cloned();
     let mut runtime = agent.into_runtime(run_info(&settings, dir));
     checkpoint.restore(&mut runtime).map_err(|e| {
         Refused(format!(
@@ -181,6 +183,7 @@ fn prepare_resume(args: &RunArgs, dir: &Path) -> Result<Prepared, Refused> {
     Ok(Prepared {
         runtime,
         manager,
+        facts,
         settings,
         out_dir: dir.to_path_buf(),
         first_episode: checkpoint.episode,
@@ -237,15 +240,6 @@ fn run_info(settings: &Settings, out_dir: &Path) -> RunInfo {
     }
 }
 
-/// The first learning manager: its `episode_start` events are the episode boundaries.
-fn manager_of(agent: &Agent) -> Option<String> {
-    let g = &agent.graph.graph;
-    g.node_indices()
-        .map(|i| &g[i])
-        .find(|n| n.spec.type_name == MANAGER_TYPE)
-        .map(|n| n.name.clone())
-}
-
 /// Temporary files of atomic writes a killed run left behind.
 fn remove_stale_temporaries(dir: &Path) {
     let Ok(entries) = std::fs::read_dir(dir) else {
@@ -272,6 +266,8 @@ struct Checkpoints {
     /// interrupt or a failure to write.
     pending: Option<Checkpoint>,
     warned_unclean: bool,
+    /// The agent's learning managers, for the warning about unclean boundaries.
+    managers: Vec<String>,
     last_sync: Option<Instant>,
     /// The checkpoint on disk was written without syncing.
     unsynced: bool,
@@ -320,9 +316,7 @@ impl Checkpoints {
         self.episode = episode;
         if !b.clean {
             if !self.warned_unclean {
-                eprintln!(
-                    "warning: no checkpoint at episode {episode}: other events were queued with episode_start, so a resumed run could not re-create them"
-                );
+                eprintln!("{}", unclean_warning(episode, &self.managers));
                 self.warned_unclean = true;
             }
             return Ok(());
@@ -380,6 +374,7 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
     let Prepared {
         mut runtime,
         manager,
+        facts,
         settings,
         out_dir,
         first_episode,
@@ -392,6 +387,7 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
         written: (first_episode > 0).then_some(first_episode),
         pending: None,
         warned_unclean: false,
+        managers: facts.managers.clone(),
         last_sync: None,
         unsynced: false,
     }));
@@ -410,16 +406,12 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
     }
     install_interrupt_handler(runtime.interrupt_flag());
 
-    let bar = progress_bar(quiet);
-    let shown = bar.clone();
+    let mut display = Display::new(quiet, facts.episodes, first_episode);
+    let bar = display.bar();
     let last = Rc::new(std::cell::Cell::new(None::<f64>));
     let last_seen = last.clone();
     runtime.on_progress(move |p| {
-        if let Some(total) = p.episodes_total {
-            shown.set_length(total);
-        }
-        shown.set_position(p.episodes_done);
-        shown.set_message(format!("return {:.3}", p.last_return));
+        display.update(p);
         last_seen.set(Some(p.last_return));
     });
     let result = runtime.run();
@@ -467,8 +459,13 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
             // The learning curve is derived from episodes.csv; a failure to draw it is no
             // reason to fail the run. A run of zero episodes has nothing to draw.
             let ended_an_episode = last.get().is_some();
-            if ended_an_episode && let Err(e) = crate::plot_cmd::learning_curve(&out_dir) {
-                eprintln!("warning: no learning curve plot: {e}");
+            if ended_an_episode
+                && let Some(log) = facts.log_files.first()
+                && let Err(e) = crate::plot_cmd::learning_curve_of(&out_dir, log)
+            {
+                eprintln!(
+                    "warning: no learning-curve.svg: {e}\n  = note: the run itself is complete; `{log}` holds every episode"
+                );
             }
             if !quiet {
                 let how = match outcome {
@@ -527,18 +524,20 @@ fn install_interrupt_handler(flag: Arc<AtomicBool>) {
     }
 }
 
-fn progress_bar(quiet: bool) -> ProgressBar {
-    if quiet {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::new(0);
-    bar.set_style(
-        ProgressStyle::with_template("episode {pos}/{len} [{bar:30}] {msg}  eta {eta}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    bar.enable_steady_tick(Duration::from_millis(200));
-    bar
+/// Said once, when an episode starts while other events are still queued: a checkpoint then
+/// could not re-create them, so none is written at such a boundary.
+fn unclean_warning(episode: u64, managers: &[String]) -> String {
+    let why = match managers {
+        [first, others @ ..] if !others.is_empty() => format!(
+            "the agent has {} LearningManagers ({}) and `{first}` marks the episodes",
+            managers.len(),
+            managers.join(", ")
+        ),
+        _ => "a module emitted them together with episode_start".to_string(),
+    };
+    format!(
+        "warning: episode {episode} starts while other events are pending ({why}), so no checkpoint is written there, nor at later such starts\n  = note: the run itself goes on normally; only `--resume` after an interrupt is affected: it continues from the last checkpoint written, if any\n  = hint: for a resumable run, let a single LearningManager start the episodes"
+    )
 }
 
 /// `--out`, or `runs/AGENT-seedN` numbered `-2`, `-3`, ... when it already exists.

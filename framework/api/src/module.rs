@@ -76,6 +76,12 @@ pub struct Progress {
     pub episodes_total: Option<u64>,
     /// Return of the episode just finished.
     pub last_return: f64,
+    /// Its length in steps, if the logger is told it.
+    pub steps: Option<u64>,
+    /// The task's report of it: `distance` (m), if it reports one.
+    pub distance: Option<f64>,
+    /// The task's report of it: `fell` (non-zero: the episode ended in a fall), if reported.
+    pub fell: Option<bool>,
 }
 
 /// What the run knows that modules may need.

@@ -17,7 +17,7 @@ const EPISODES: usize = 4;
 pub fn spec() -> ModuleSpec {
     ModuleSpec {
         type_name: "EpisodeLogger",
-        doc: "Writes one CSV line per episode into the run directory: episode, return, steps, then every field of the task's report.",
+        doc: "Writes one CSV line per episode into the run directory: episode, return, steps, then every field of the task's report not named like one of these.",
         ports: vec![
             PortSpec::slot(
                 "episode_end",
@@ -67,6 +67,17 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         rows: 0,
         resume_len: None,
     }))
+}
+
+fn field(report: &skyrs_api::Record, name: &str) -> Option<f64> {
+    report.iter().find(|(k, _)| k == name).map(|(_, v)| *v)
+}
+
+/// Whether a report field gets a column of its own: not when it would repeat one of the
+/// logger's (a task that reports its `steps` beside a connected `steps` input, as mountain car
+/// does, would otherwise give the file two `steps` columns, which CSV readers mishandle).
+fn own_column(name: &str, has_steps: bool) -> bool {
+    !(name == "episode" || name == "return" || (has_steps && name == "steps"))
 }
 
 pub struct EpisodeLogger {
@@ -123,6 +134,9 @@ impl Module for EpisodeLogger {
             episodes_done: episode as u64 + 1,
             episodes_total: total.or(ctx.run_info().episodes),
             last_return: ret,
+            steps: steps.map(|s| s.max(0) as u64),
+            distance: field(&report, "distance"),
+            fell: field(&report, "fell").map(|f| f != 0.0),
         });
         let Some(csv) = &mut self.csv else {
             return Ok(());
@@ -133,7 +147,10 @@ impl Module for EpisodeLogger {
             if steps.is_some() {
                 line.push_str(",steps");
             }
-            for (k, _) in &report {
+            for (k, _) in report
+                .iter()
+                .filter(|(k, _)| own_column(k, steps.is_some()))
+            {
                 let _ = write!(line, ",{k}");
             }
             csv.write_line()?;
@@ -144,7 +161,10 @@ impl Module for EpisodeLogger {
         if let Some(s) = steps {
             let _ = write!(line, ",{s}");
         }
-        for (_, v) in &report {
+        for (_, v) in report
+            .iter()
+            .filter(|(k, _)| own_column(k, steps.is_some()))
+        {
             let _ = write!(line, ",{v}");
         }
         csv.write_line()
@@ -161,5 +181,20 @@ impl Module for EpisodeLogger {
         self.rows = state["rows"].as_u64().unwrap_or(0);
         self.resume_len = state["bytes"].as_u64();
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::own_column;
+
+    #[test]
+    fn report_fields_that_repeat_a_column_are_left_out() {
+        assert!(!own_column("steps", true));
+        assert!(own_column("steps", false));
+        assert!(!own_column("episode", false));
+        assert!(!own_column("return", true));
+        assert!(own_column("goal", true));
+        assert!(own_column("distance", true));
     }
 }

@@ -210,13 +210,10 @@ impl Includer<'_> {
             match stmt {
                 Stmt::Include { path, once, span } => {
                     let found = self.find(&path, dir).ok_or_else(|| {
-                        let mut looked: Vec<String> =
-                            dir.iter().map(|d| d.display().to_string()).collect();
-                        looked.extend(self.search.dirs.iter().map(|d| d.display().to_string()));
                         Diagnostic::at(span, format!("included file `{path}` not found")).hint(
                             format!(
                                 "looked in: {}; add a folder with --path DIR",
-                                looked.join(", ")
+                                self.looked_in(dir)
                             ),
                         )
                     })?;
@@ -275,6 +272,30 @@ impl Includer<'_> {
             }
         }
         Ok(out)
+    }
+
+    /// The folders `find` searches, for a hint: a file in the current folder has the folder
+    /// `""`, shown as `.`; a folder named twice is shown once, one that does not exist says so.
+    fn looked_in(&self, dir: Option<&Path>) -> String {
+        let mut shown: Vec<String> = Vec::new();
+        for d in dir
+            .into_iter()
+            .chain(self.search.dirs.iter().map(PathBuf::as_path))
+        {
+            let d = if d.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                d
+            };
+            let mut text = d.display().to_string();
+            if !d.is_dir() {
+                text.push_str(" (no such folder)");
+            }
+            if !shown.contains(&text) {
+                shown.push(text);
+            }
+        }
+        shown.join(", ")
     }
 
     fn find(&self, path: &str, dir: Option<&Path>) -> Option<PathBuf> {
@@ -681,6 +702,28 @@ fn unknown_module(scope: &Scope, name: &Ident) -> Diagnostic {
     ))
 }
 
+/// `--set a/b.key=...` where no module is named `a/b`: lists the modules under `a/`.
+fn unknown_inner_module(program: &Program, name: &Ident) -> Diagnostic {
+    let outer = name.text.rsplit_once('/').map_or("", |(o, _)| o);
+    let prefix = format!("{outer}/");
+    let inner: Vec<&str> = program
+        .modules
+        .iter()
+        .map(|m| m.name.as_str())
+        .filter(|n| n.starts_with(&prefix))
+        .collect();
+    let listing = if inner.is_empty() {
+        format!("no module is named `{prefix}...`; `{outer}` is not a composite instance")
+    } else {
+        format!("modules inside `{outer}`: {}", inner.join(", "))
+    };
+    Diagnostic::at(name.span, format!("unknown module `{}`", name.text)).hint(suggestion_hint(
+        &name.text,
+        inner.iter().copied(),
+        &listing,
+    ))
+}
+
 fn unknown_export<'a>(
     name: &Ident,
     composite: &str,
@@ -729,6 +772,14 @@ fn apply_override(program: &mut Program, scope: &Scope, o: Override) -> Result<(
                 span: first.span,
             };
             (m.clone(), path)
+        }
+        // An inner module of a composite instance by its `/`-joined name (`walker/learner`),
+        // as `agent.resolved`, errors and logs name it: any of its keys, not only exports.
+        None if o.module.text.contains('/') => {
+            if program.module(&o.module.text).is_none() {
+                return Err(unknown_inner_module(program, &o.module));
+            }
+            (o.module.text.clone(), o.key_path)
         }
         None => return Err(unknown_module(scope, &o.module)),
     };
@@ -819,6 +870,74 @@ mod tests {
                 ("p/a", ExportItem::Port("x".into()), "a.x"),
                 ("p/a", ExportItem::ConfigKey("k".into()), "a.config.k"),
             ]
+        );
+    }
+
+    fn resolve_with(text: &str, overrides: &[&str]) -> Result<Program, String> {
+        let mut sources = SourceMap::default();
+        let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        resolve_text(
+            &mut sources,
+            Path::new("t.agent"),
+            text.to_string(),
+            &SearchPath::default(),
+            &overrides,
+        )
+        .map_err(|d| d.render(&sources))
+    }
+
+    #[test]
+    fn set_reaches_an_inner_module_of_a_composite_by_its_slash_name() {
+        let agent =
+            "composite P {\n module A learner\n export learner.config.gamma as g\n}\nmodule P b\n";
+        let p = resolve_with(agent, &["b/learner.gamma=0.95", "b/learner.alpha.init=0.5"]).unwrap();
+        assert_eq!(
+            p.module("b/learner")
+                .unwrap()
+                .config
+                .to_config()
+                .to_string(),
+            "{ gamma = 0.95 alpha = { init = 0.5 } }"
+        );
+        // The exported alias still works, and both name the same key.
+        let p = resolve_with(agent, &["b.g=0.9"]).unwrap();
+        assert_eq!(
+            p.module("b/learner")
+                .unwrap()
+                .config
+                .to_config()
+                .to_string(),
+            "{ gamma = 0.9 }"
+        );
+        let e = resolve_with(agent, &["b/lerner.gamma=0.95"]).unwrap_err();
+        assert!(e.contains("unknown module `b/lerner`"), "{e}");
+        assert!(e.contains("did you mean `b/learner`"), "{e}");
+        assert!(e.contains("--set:1:1"), "{e}");
+        let e = resolve_with(agent, &["c/learner.gamma=0.95"]).unwrap_err();
+        assert!(e.contains("`c` is not a composite instance"), "{e}");
+    }
+
+    #[test]
+    fn the_include_hint_names_the_current_folder_and_real_folders() {
+        let mut sources = SourceMap::default();
+        let search = SearchPath {
+            dirs: vec!["agents".into(), "no-such-folder-here".into(), "".into()],
+        };
+        let e = resolve_text(
+            &mut sources,
+            Path::new("t.agent"),
+            "include \"missing.inc\"\nmodule A a\n".to_string(),
+            &search,
+            &[],
+        )
+        .map_err(|d| d.render(&sources))
+        .unwrap_err();
+        // The engine's tests run in framework/engine, which has no agents/ folder.
+        assert!(
+            e.contains(
+                "looked in: ., agents (no such folder), no-such-folder-here (no such folder); add a folder with --path DIR"
+            ),
+            "{e}"
         );
     }
 
