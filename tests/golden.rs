@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// Files of a run directory that are compared (run.json holds machine-specific paths).
-const COMPARED_EXTENSIONS: [&str; 4] = ["csv", "resolved", "json", "svg"];
+const COMPARED_EXTENSIONS: [&str; 5] = ["csv", "resolved", "json", "svg", "html"];
 /// `checkpoint.json` repeats the learned state that `params.json` and the logs already show;
 /// `learning-curve.svg` is drawn from `episodes.csv`.
 const NOT_COMPARED: [&str; 3] = ["run.json", "checkpoint.json", "learning-curve.svg"];
@@ -290,4 +290,35 @@ fn long_lines_are_shown_around_their_first_difference() {
         first_difference(b"x\ny\n", b"x\nz\n"),
         "line 2, column 1:\n  expected: y\n  actual:   z"
     );
+}
+
+/// No CSV file any agent writes names a column twice (a reader keyed by name would silently
+/// keep one of them); the golden files are every agent's outputs.
+#[test]
+fn no_golden_csv_repeats_a_column() {
+    fn csvs(dir: &Path, out: &mut Vec<PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                csvs(&p, out);
+            } else if p.extension().is_some_and(|e| e == "csv") {
+                out.push(p);
+            }
+        }
+    }
+    let mut files = Vec::new();
+    csvs(&repo().join("tests/golden"), &mut files);
+    assert!(files.len() > 10, "only {} CSV files", files.len());
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        let header: Vec<&str> = text.lines().next().unwrap_or("").split(',').collect();
+        for (i, name) in header.iter().enumerate() {
+            assert!(
+                !header[..i].contains(name),
+                "{}: column `{name}` repeats in `{}`",
+                f.display(),
+                header.join(",")
+            );
+        }
+    }
 }

@@ -1,6 +1,7 @@
 // The walking task of the paper (section IV): the humanoid simulator, the embedded balancer,
 // the action primitives and the walking task, with the learning manager and the logs
-// (episodes.csv; trajectory.csv, com-trajectory.svg and snapshots.svg of the best episode).
+// (episodes.csv; trajectory.csv, com-trajectory.svg and snapshots.svg of the best episode;
+// replay.html, an animation of the best and the last episode to open in a browser).
 //
 // An agent that includes this adds a policy and wires it like a learner:
 //   connect task.state, POLICY.state            (a decision is needed: state (11))
@@ -56,6 +57,8 @@ connect prims.reference, task.reference
 connect sim.observation, trajectory.observation
 connect sim.robot, trajectory.robot
 connect rewards.sum, trajectory.return
+connect prims.reference, trajectory.reference
+connect prims.running, trajectory.primitive
 
 // Logs.
 connect task.reward, rewards.reward

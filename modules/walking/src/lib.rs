@@ -5,6 +5,7 @@ pub mod gait;
 pub mod keyboard;
 pub mod primitives;
 pub mod recorder;
+pub mod replay;
 pub mod simulator;
 pub mod task;
 
@@ -59,6 +60,20 @@ pub fn to_port_action(p: Primitive) -> Action {
             index: 0,
             params: vec![dx, dy],
         },
+    }
+}
+
+/// A primitive's short name for displays (the replay page, the live keyboard view): `to-L`,
+/// `to-R`, `down`, `sf +3.0 +0.0 cm` (dx, dy), or `-` when none runs.
+pub fn primitive_label(p: Option<Primitive>) -> String {
+    match p {
+        None => "-".into(),
+        Some(Primitive::ToLeft) => "to-L".into(),
+        Some(Primitive::ToRight) => "to-R".into(),
+        Some(Primitive::Down) => "down".into(),
+        Some(Primitive::MoveSwing { dx, dy }) => {
+            format!("sf {:+.1} {:+.1} cm", dx * 100.0, dy * 100.0)
+        }
     }
 }
 

@@ -21,6 +21,7 @@ const ROBOT: usize = 5;
 const REFERENCE: usize = 6;
 const DRIVE: usize = 7;
 const ACTION_DONE: usize = 8;
+const RUNNING: usize = 9;
 
 pub fn spec() -> ModuleSpec {
     let d = PrimitiveConfig::default();
@@ -76,6 +77,11 @@ pub fn spec() -> ModuleSpec {
                 "action_done",
                 PortType::Unit,
                 "the running action ended on the last physics step (connect the task's `action_done`)",
+            ),
+            PortSpec::out(
+                "running",
+                PortType::Text,
+                "the running primitive, for displays: `to-L`, `to-R`, `down`, `sf +3.0 +0.0 cm` (dx, dy), or `-` between actions",
             ),
         ],
         config: vec![
@@ -310,6 +316,14 @@ impl WalkPrimitives {
         Ok(())
     }
 
+    /// Publishes the running primitive's name (once per action: not on every physics step).
+    fn publish_running(&self, ctx: &mut dyn Context) {
+        ctx.publish(
+            RUNNING,
+            Value::Text(crate::primitive_label(self.prims.active())),
+        );
+    }
+
     fn publish(&self, ctx: &mut dyn Context) {
         let r = *self.prims.reference();
         match ctx
@@ -325,6 +339,7 @@ impl WalkPrimitives {
 impl Module for WalkPrimitives {
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
         self.publish(ctx);
+        self.publish_running(ctx);
         Ok(())
     }
 
@@ -347,6 +362,7 @@ impl Module for WalkPrimitives {
                 self.prims
                     .start(p, obs)
                     .map_err(|e| ModuleError::new(e.to_string()))?;
+                self.publish_running(ctx);
                 self.advance(ctx)?;
             }
             STEPPED => {
@@ -355,6 +371,7 @@ impl Module for WalkPrimitives {
                 }
                 if self.finished {
                     self.finished = false;
+                    self.publish_running(ctx);
                     ctx.emit(ACTION_DONE, Value::Unit);
                 } else {
                     self.advance(ctx)?;
@@ -365,6 +382,7 @@ impl Module for WalkPrimitives {
                 self.finished = false;
                 self.halted = false;
                 self.publish(ctx);
+                self.publish_running(ctx);
             }
             HALT => self.halted = true,
             _ => return Err(ModuleError::bad_value("?", value)),

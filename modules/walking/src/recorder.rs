@@ -1,5 +1,6 @@
-//! `TrajectoryRecorder`: the CoM trajectory of an episode as CSV, and the paper's Fig. 5 (CoM in
-//! the x–y plane) and Fig. 6 (side-view snapshots) as SVG, written into the run directory.
+//! `TrajectoryRecorder`: the CoM trajectory of an episode as CSV, the paper's Fig. 5 (CoM in
+//! the x–y plane) and Fig. 6 (side-view snapshots) as SVG, and `replay.html`, an animation of
+//! the best and the last episode (see `replay`), written into the run directory.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -9,8 +10,9 @@ use skyrs_api::{
     BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleSpec, PortSpec,
     PortType, Value,
 };
-use skyrs_humanoid::{Observation, svg};
+use skyrs_humanoid::{BalanceReference, Observation, Support, svg};
 
+use crate::replay::{self, Shown, Track};
 use crate::{Robot, object};
 
 const STEPPED: usize = 0;
@@ -19,6 +21,8 @@ const EPISODE_END: usize = 2;
 const OBSERVATION: usize = 3;
 const ROBOT: usize = 4;
 const RETURN: usize = 5;
+const REFERENCE: usize = 6;
+const PRIMITIVE: usize = 7;
 
 pub fn spec() -> ModuleSpec {
     ModuleSpec {
@@ -59,6 +63,16 @@ pub fn spec() -> ModuleSpec {
                 PortType::Real,
                 "the episode's return, to pick the best episode (e.g. RewardAccumulator.sum)",
             ),
+            PortSpec::input(
+                "reference",
+                PortType::object::<BalanceReference>(),
+                "the primitives' reference, for the stance mode shown by replay.html",
+            ),
+            PortSpec::input(
+                "primitive",
+                PortType::Text,
+                "the running primitive's name, shown by replay.html (the primitives' `running`)",
+            ),
         ],
         config: vec![
             ConfigKey::int("every", 10, "physics steps between CoM samples"),
@@ -79,6 +93,11 @@ pub fn spec() -> ModuleSpec {
                 "\"best\" (highest return so far; needs `return`), \"last\", or \"all\" (files named <prefix>episode-N-...)",
             ),
             ConfigKey::str("prefix", "", "prefix of the file names"),
+            ConfigKey::real(
+                "replay_fps",
+                25.0,
+                "frames per simulated second in <prefix>replay.html (0: no replay page; needs `robot`)",
+            ),
         ],
     }
 }
@@ -91,6 +110,7 @@ struct Cfg {
     spacing: f64,
     which: String,
     prefix: String,
+    replay_fps: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -104,6 +124,9 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
     let c: Cfg = args.config.deserialize()?;
     if c.every < 1 {
         return Err(ConfigError::at("every", "must be at least 1"));
+    }
+    if !(c.replay_fps >= 0.0 && c.replay_fps <= 1000.0) {
+        return Err(ConfigError::at("replay_fps", "must be between 0 and 1000"));
     }
     if c.snapshot_interval <= 0.0 {
         return Err(ConfigError::at("snapshot_interval", "must be positive"));
@@ -126,6 +149,7 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         spacing: c.spacing,
         which,
         prefix: c.prefix,
+        replay_fps: c.replay_fps,
         steps: 0,
         next_snapshot: 0.0,
         current: Recording::default(),
@@ -142,6 +166,8 @@ struct Recording {
     samples: Vec<[f64; 8]>,
     snapshots: Vec<(f64, Vec<Isometry3<f64>>)>,
     used_snapshots: usize,
+    /// The frames of replay.html.
+    replay: Track,
     episode: i64,
     ret: f64,
 }
@@ -150,6 +176,7 @@ impl Recording {
     fn clear(&mut self) {
         self.samples.clear();
         self.used_snapshots = 0;
+        self.replay.clear();
     }
 
     fn sample(&mut self, o: &Observation) {
@@ -186,6 +213,7 @@ pub struct TrajectoryRecorder {
     spacing: f64,
     which: Which,
     prefix: String,
+    replay_fps: f64,
     steps: u64,
     next_snapshot: f64,
     current: Recording,
@@ -201,11 +229,43 @@ fn write_file(dir: &Path, name: &str, text: &str) -> Result<(), ModuleError> {
         .map_err(|e| ModuleError::new(format!("cannot write `{}`: {e}", path.display())))
 }
 
+/// What replay.html shows beside the poses: the stance mode, the running primitive and the
+/// return so far.
+struct Shows<'a> {
+    support: Support,
+    primitive: &'a str,
+    ret: f64,
+}
+
+impl<'a> Shows<'a> {
+    fn read(ctx: &'a dyn Context) -> Shows<'a> {
+        Shows {
+            support: ctx
+                .input(REFERENCE)
+                .and_then(|v| v.downcast_ref::<BalanceReference>())
+                .map_or(Support::Double, |r| r.support),
+            primitive: match ctx.input(PRIMITIVE) {
+                Some(Value::Text(t)) => t.as_str(),
+                _ => "",
+            },
+            ret: ctx.input(RETURN).and_then(Value::as_real).unwrap_or(0.0),
+        }
+    }
+}
+
 impl TrajectoryRecorder {
-    fn observe(&mut self, o: &Observation, force_sample: bool) {
+    fn observe(&mut self, o: &Observation, shows: &Shows<'_>, force_sample: bool) {
         if force_sample || self.steps.is_multiple_of(self.every) {
             self.current.sample(o);
         }
+        self.current.replay.observe(
+            o,
+            shows.support,
+            shows.primitive,
+            shows.ret,
+            self.replay_fps,
+            force_sample,
+        );
         if self.current.used_snapshots < self.max_snapshots && o.time >= self.next_snapshot - 1e-9 {
             self.current.snapshot(o);
             self.next_snapshot += self.snapshot_interval;
@@ -254,6 +314,51 @@ impl TrajectoryRecorder {
         }
         Ok(())
     }
+
+    /// `<prefix>replay.html` with the best episode (if tracked and recorded in this process: a
+    /// resumed run knows only its number) and the last one, once if they are the same.
+    fn write_replay(
+        &self,
+        best: Option<&Recording>,
+        last: &Recording,
+        ctx: &dyn Context,
+    ) -> Result<(), ModuleError> {
+        let Some(dir) = ctx.out_dir() else {
+            return Ok(());
+        };
+        let Some(robot) = ctx.input(ROBOT).and_then(|v| v.downcast_ref::<Robot>()) else {
+            return Ok(());
+        };
+        if self.replay_fps <= 0.0 {
+            return Ok(());
+        }
+        let mut shown = Vec::with_capacity(2);
+        let same = best.is_some_and(|b| std::ptr::eq(b, last));
+        if let Some(b) = best
+            && !b.replay.data.is_empty()
+        {
+            shown.push(Shown {
+                name: if same { "best and last" } else { "best" },
+                episode: b.episode,
+                ret: b.ret,
+                track: &b.replay,
+            });
+        }
+        if !same {
+            shown.push(Shown {
+                name: "last",
+                episode: last.episode,
+                ret: last.ret,
+                track: &last.replay,
+            });
+        }
+        // The run folder's name, not its path: the page is the same wherever the run was.
+        let title = dir
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        let page = replay::page(&robot.model, self.replay_fps, &title, &shown);
+        write_file(dir, &format!("{}replay.html", self.prefix), &page)
+    }
 }
 
 impl Module for TrajectoryRecorder {
@@ -271,7 +376,7 @@ impl Module for TrajectoryRecorder {
                 self.steps += 1;
                 let o = object::<Observation>(ctx, OBSERVATION, "observation")?;
                 // Split borrows: `observe` needs `self` mutably while `o` borrows `ctx`.
-                self.observe(o, false);
+                self.observe(o, &Shows::read(ctx), false);
             }
             EPISODE_START => {
                 self.current.clear();
@@ -279,7 +384,7 @@ impl Module for TrajectoryRecorder {
                 self.next_snapshot = 0.0;
                 self.recording = true;
                 let o = object::<Observation>(ctx, OBSERVATION, "observation")?;
-                self.observe(o, true);
+                self.observe(o, &Shows::read(ctx), true);
             }
             EPISODE_END => {
                 self.recording = false;
@@ -293,6 +398,15 @@ impl Module for TrajectoryRecorder {
                     if self.current.samples.last().is_none_or(|s| s[0] != o.time) {
                         self.current.sample(o);
                     }
+                    let shows = Shows::read(ctx);
+                    self.current.replay.observe(
+                        o,
+                        shows.support,
+                        shows.primitive,
+                        shows.ret,
+                        self.replay_fps,
+                        true,
+                    );
                 }
                 match self.which {
                     Which::Best => {
@@ -301,9 +415,16 @@ impl Module for TrajectoryRecorder {
                             let old = self.best.take().unwrap_or_default();
                             self.best = Some(std::mem::replace(&mut self.current, old));
                             self.write(self.best.as_ref().expect("just set"), ctx)?;
+                            let best = self.best.as_ref().expect("just set");
+                            self.write_replay(Some(best), best, ctx)?;
+                        } else {
+                            self.write_replay(self.best.as_ref(), &self.current, ctx)?;
                         }
                     }
-                    Which::Last | Which::All => self.write(&self.current, ctx)?,
+                    Which::Last | Which::All => {
+                        self.write(&self.current, ctx)?;
+                        self.write_replay(None, &self.current, ctx)?;
+                    }
                 }
             }
             _ => return Err(ModuleError::bad_value("?", value)),
