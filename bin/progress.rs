@@ -12,6 +12,7 @@ use std::time::Duration;
 /// The module type whose `episode_start` marks the episode boundaries.
 pub const MANAGER_TYPE: &str = "LearningManager";
 const LOGGER_TYPE: &str = "EpisodeLogger";
+const KEYBOARD_TYPE: &str = "KeyboardGait";
 /// Episodes the rolling summary averages over.
 const WINDOW: usize = 10;
 
@@ -25,6 +26,9 @@ pub struct AgentFacts {
     pub episodes: Option<u64>,
     /// The `file` of every episode logger, in declaration order.
     pub log_files: Vec<String>,
+    /// A keyboard module reads the terminal (no key `file`): on a terminal its live view
+    /// takes the screen, so the bar stays hidden.
+    pub keyboard_on_terminal: bool,
 }
 
 impl AgentFacts {
@@ -43,6 +47,10 @@ impl AgentFacts {
                 && let Some(ConfigValue::Str(f)) = n.config.get("file")
             {
                 facts.log_files.push(f.clone());
+            } else if n.spec.type_name == KEYBOARD_TYPE
+                && matches!(n.config.get("file"), Some(ConfigValue::Str(f)) if f.is_empty())
+            {
+                facts.keyboard_on_terminal = true;
             }
         }
         facts
@@ -251,6 +259,23 @@ mod tests {
         assert_eq!(facts.managers, ["manager"]);
         assert_eq!(facts.episodes, Some(100));
         assert_eq!(facts.log_files, ["episodes.csv"]);
+        assert!(!facts.keyboard_on_terminal);
+        let keyboard = crate::cli::LoadArgs {
+            file: "agents/manual-keyboard.agent".into(),
+            ..load.clone()
+        };
+        let agent = crate::host::load(&keyboard)
+            .map_err(|f| f.render())
+            .unwrap();
+        assert!(AgentFacts::of(&agent).keyboard_on_terminal);
+        let from_file = crate::cli::LoadArgs {
+            set: vec!["keys.file=\"keys/two-steps.keys\"".into()],
+            ..keyboard
+        };
+        let agent = crate::host::load(&from_file)
+            .map_err(|f| f.render())
+            .unwrap();
+        assert!(!AgentFacts::of(&agent).keyboard_on_terminal);
     }
 
     #[test]

@@ -9,6 +9,7 @@ use skyrs_framework::output::write_atomic;
 use skyrs_framework::runtime::{Boundary, Checkpoint, Params};
 use skyrs_framework::{Outcome, Runtime, RuntimeError};
 use std::cell::RefCell;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 use std::sync::Arc;
@@ -406,7 +407,8 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
     }
     install_interrupt_handler(runtime.interrupt_flag());
 
-    let mut display = Display::new(quiet, facts.episodes, first_episode);
+    let live_keys = facts.keyboard_on_terminal && std::io::stdin().is_terminal();
+    let mut display = Display::new(quiet || live_keys, facts.episodes, first_episode);
     let bar = display.bar();
     let last = Rc::new(std::cell::Cell::new(None::<f64>));
     let last_seen = last.clone();

@@ -1,7 +1,10 @@
 //! `KeyboardGait`: walk the robot from the keyboard (the paper's MANUAL mode), or from a key
 //! file for reproducible, non-interactive runs.
 //!
-//! Keys (case-insensitive letters; several per line; Enter sends the line):
+//! On a terminal (standard input and standard error both terminals, no `file`), each keypress
+//! acts at once (raw mode, no Enter) and the robot is drawn live after every action (see
+//! `live`). From a key file, or from a standard input that is not a terminal, keys are read by
+//! line (case-insensitive letters; several per line):
 //!
 //! | key | word in a key file | action |
 //! |---|---|---|
@@ -32,12 +35,16 @@ use skyrs_humanoid::primitives::{Action as Primitive, selectable};
 use skyrs_humanoid::{Observation, ScriptedGait, Support};
 
 use crate::gait::{GaitCfg, gait_action, gait_keys};
-use crate::{support_from_code, to_port_action};
+use crate::live::{LiveView, Scene, refusal};
+use crate::{Robot, support_from_code, to_port_action};
 
 const STATE: usize = 0;
 const EPISODE_START: usize = 1;
 const OBSERVATION: usize = 2;
 const ACTION: usize = 3;
+const ROBOT: usize = 4;
+const RETURN: usize = 5;
+const EPISODE_END: usize = 6;
 
 pub fn spec() -> ModuleSpec {
     let mut config = vec![
@@ -56,7 +63,7 @@ pub fn spec() -> ModuleSpec {
     config.extend(gait_keys(&skyrs_humanoid::GaitConfig::default()));
     ModuleSpec {
         type_name: "KeyboardGait",
-        doc: "Walk the robot from the keyboard (the paper's keyboard mode): l = to-L, r = to-R, d = down, arrows (or f / b / < / >) move the swing foot by `step`, q quits; in a key file also the words to-L, to-R, down, fwd, back, left, right, quit and sf:DX,DY. Keys not selectable in the current stance mode are skipped. Reads `file`, or standard input (line by line; Enter sends a line of keys).",
+        doc: "Walk the robot from the keyboard (the paper's keyboard mode): l = to-L, r = to-R, d = down, arrows (or f / b / < / >) move the swing foot by `step`, q quits; in a key file also the words to-L, to-R, down, fwd, back, left, right, quit and sf:DX,DY. Keys not selectable in the current stance mode are skipped. Reads `file`, or standard input: on a terminal single keypresses with a live view of the robot, the stance mode and the selectable keys; otherwise line by line.",
         ports: vec![
             PortSpec::slot(
                 "state",
@@ -76,6 +83,21 @@ pub fn spec() -> ModuleSpec {
             )
             .required(),
             PortSpec::signal("action", PortType::Action, "the chosen action"),
+            PortSpec::input(
+                "robot",
+                PortType::object::<Robot>(),
+                "the model, for the live view's drawing of the robot (the simulator's `robot`)",
+            ),
+            PortSpec::input(
+                "return",
+                PortType::Real,
+                "the return so far, shown by the live view (e.g. RewardAccumulator.sum)",
+            ),
+            PortSpec::slot(
+                "episode_end",
+                PortType::Any,
+                "give the terminal back to the run's messages (connect the manager's episode_end)",
+            ),
         ],
         config,
     }
@@ -175,6 +197,10 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
             ));
         }
     };
+    // Live only with a terminal for the keys and one to draw on; the terminal is taken at the
+    // first decision, so `skyrs check` never touches it.
+    let live =
+        c.file.is_empty() && std::io::stdin().is_terminal() && std::io::stderr().is_terminal();
     let (input, interactive): (Box<dyn BufRead + Send>, bool) = if c.file.is_empty() {
         let stdin = std::io::stdin();
         let tty = stdin.is_terminal();
@@ -196,7 +222,39 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         stop_after,
         keys: VecDeque::new(),
         gait: ScriptedGait::new(c.gait.config()?),
+        live: live.then(LiveView::new),
+        seen: Seen::default(),
     }))
+}
+
+/// What the live view remembers of the episode: the CoM at each decision, the footprints,
+/// the start, the actions taken and the last message.
+#[derive(Default)]
+struct Seen {
+    com_path: Vec<[f64; 3]>,
+    footprints: Vec<(usize, [f64; 2])>,
+    start_x: Option<f64>,
+    actions: usize,
+    message: String,
+}
+
+impl Seen {
+    fn observe(&mut self, o: &Observation) {
+        self.start_x.get_or_insert(o.com.x);
+        self.com_path.push([o.com.x, o.com.y, o.com.z]);
+        for (i, f) in o.feet.iter().enumerate() {
+            let at = [f.sole.x, f.sole.y];
+            let moved = self
+                .footprints
+                .iter()
+                .rev()
+                .find(|(k, _)| *k == i)
+                .is_none_or(|(_, p)| (p[0] - at[0]).hypot(p[1] - at[1]) > 0.01);
+            if f.in_contact && moved {
+                self.footprints.push((i, at));
+            }
+        }
+    }
 }
 
 pub struct KeyboardGait {
@@ -207,9 +265,45 @@ pub struct KeyboardGait {
     stop_after: bool,
     keys: VecDeque<Key>,
     gait: ScriptedGait,
+    /// The terminal view, when keys come from a terminal.
+    live: Option<LiveView>,
+    seen: Seen,
 }
 
 impl KeyboardGait {
+    /// Draws the robot and waits for a keypress; `None` if the terminal fails (the view then
+    /// gives the terminal back and the keys are read as when there is none).
+    fn live_key(&mut self, mode: Support, ctx: &dyn Context) -> Option<Key> {
+        let live = self.live.as_mut()?;
+        let obs = ctx
+            .input(OBSERVATION)
+            .and_then(|v| v.downcast_ref::<Observation>())?;
+        let model = ctx
+            .input(ROBOT)
+            .and_then(|v| v.downcast_ref::<Robot>())
+            .map(|r| &r.model);
+        let scene = Scene {
+            model,
+            obs,
+            mode,
+            ret: ctx.input(RETURN).and_then(Value::as_real).unwrap_or(0.0),
+            distance: obs.com.x - self.seen.start_x.unwrap_or(obs.com.x),
+            com_path: &self.seen.com_path,
+            footprints: &self.seen.footprints,
+            actions: self.seen.actions,
+            message: &self.seen.message,
+        };
+        match live.draw(&scene).and_then(|()| live.read_key(self.step)) {
+            Ok(k) => Some(k),
+            Err(e) => {
+                live.release();
+                self.live = None;
+                eprintln!("the live keyboard view failed ({e}); reading keys by line");
+                None
+            }
+        }
+    }
+
     fn prompt(&self, mode: Support) {
         if !self.interactive {
             return;
@@ -264,6 +358,32 @@ impl Module for KeyboardGait {
                     .ok_or_else(|| ModuleError::bad_value("state", value))?;
                 let mode = support_from_code(x[0]);
                 let allowed = selectable(mode);
+                if self.live.is_some() {
+                    if let Some(o) = ctx.input(OBSERVATION).and_then(|v| v.downcast_ref()) {
+                        self.seen.observe(o);
+                    }
+                    while let Some(k) = self.live_key(mode, ctx) {
+                        if let Some(why) = refusal(k, mode) {
+                            self.seen.message = why;
+                            continue;
+                        }
+                        self.seen.message.clear();
+                        match k {
+                            Key::Quit => {
+                                if let Some(l) = &mut self.live {
+                                    l.release();
+                                }
+                                ctx.stop_run();
+                            }
+                            Key::Act(p) => {
+                                self.seen.actions += 1;
+                                self.gait.reset();
+                                ctx.emit(ACTION, Value::Action(to_port_action(p)));
+                            }
+                        }
+                        return Ok(());
+                    }
+                }
                 loop {
                     match self.next_key(mode) {
                         Some(Key::Quit) => {
@@ -293,7 +413,15 @@ impl Module for KeyboardGait {
                     }
                 }
             }
-            EPISODE_START => self.gait.reset(),
+            EPISODE_START => {
+                self.gait.reset();
+                self.seen = Seen::default();
+            }
+            EPISODE_END => {
+                if let Some(l) = &mut self.live {
+                    l.release();
+                }
+            }
             _ => return Err(ModuleError::bad_value("?", value)),
         }
         Ok(())

@@ -3,6 +3,7 @@
 pub mod balancer;
 pub mod gait;
 pub mod keyboard;
+pub mod live;
 pub mod primitives;
 pub mod recorder;
 pub mod replay;
