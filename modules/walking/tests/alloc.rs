@@ -91,9 +91,11 @@ fn the_graph_allocates_per_physics_step_exactly_what_the_library_does() {
     let options = LoadOptions {
         overrides: vec![
             format!("task.max_time={SECONDS}"),
-            // No samples or snapshots: the recorder's buffers would grow in this first episode.
+            // No samples, snapshots or replay frames: the recorder's buffers would grow in this first
+            // episode.
             "trajectory.every=1000000".into(),
             "trajectory.max_snapshots=0".into(),
+            "trajectory.replay_fps=0".into(),
         ],
         seed: 1,
         ..LoadOptions::default()
