@@ -7,6 +7,7 @@ mod figures;
 mod host;
 mod modules_cmd;
 mod plot_cmd;
+mod progress;
 mod report;
 mod results;
 mod run_cmd;

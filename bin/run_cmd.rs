@@ -2,8 +2,8 @@
 //! boundaries, `--resume`, `--load`, `--greedy`, Ctrl-C (docs/reliability.md).
 
 use crate::cli::{LoadArgs, RunArgs};
+use crate::progress::{AgentFacts, Display, MANAGER_TYPE};
 use crate::{ExitCode, host};
-use indicatif::{ProgressBar, ProgressStyle};
 use skyrs_api::{ErrorKind, RunInfo};
 use skyrs_framework::output::write_atomic;
 use skyrs_framework::runtime::{
@@ -12,14 +12,12 @@ use skyrs_framework::runtime::{
 };
 use skyrs_framework::{Agent, Outcome, Runtime};
 use std::cell::RefCell;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
 
-/// The module type whose `episode_start` marks the episode boundaries.
-const MANAGER_TYPE: &str = "LearningManager";
 const BOUNDARY_SIGNAL: &str = "episode_start";
 
 /// A run's options, kept in `run.json` so that `--resume` can continue with the same ones.
@@ -73,6 +71,7 @@ pub fn run(args: &RunArgs) -> ExitCode {
 
 /// Everything `execute` needs: a loaded agent with its state restored.
 struct Prepared {
+    facts: AgentFacts,
     runtime: Runtime,
     manager: Option<String>,
     settings: Settings,
@@ -115,7 +114,8 @@ fn prepare_fresh(args: &RunArgs) -> Result<Prepared, Refused> {
     // A stale checkpoint in a reused `--out` folder must not be resumed with this run's logs.
     let _ = std::fs::remove_file(out_dir.join(CHECKPOINT_FILE));
     let _ = std::fs::remove_file(out_dir.join(CHECKPOINT_JSON_FILE));
-    let manager = manager_of(&agent);
+    let facts = AgentFacts::of(&agent);
+    let manager = facts.managers.first().cloned();
     let episodes_total = episodes_total(&agent, &settings);
     let mut runtime = agent.into_runtime(run_info(&settings, &out_dir));
     if let (Some(params), Some(file)) = (params, &args.load) {
@@ -136,6 +136,7 @@ fn prepare_fresh(args: &RunArgs) -> Result<Prepared, Refused> {
         out_dir,
         first_episode: 0,
         episodes_total,
+        facts,
     })
 }
 
@@ -196,7 +197,8 @@ fn prepare_resume(args: &RunArgs, dir: &Path) -> Result<Prepared, Refused> {
     let mut load = settings.load_args();
     load.set.clear();
     let agent = host::load_text(&load, &resolved).map_err(|f| Refused(f.render()))?;
-    let manager = manager_of(&agent);
+    let facts = AgentFacts::of(&agent);
+    let manager = facts.managers.first().cloned();
     let episodes_total = episodes_total(&agent, &settings);
     // Restored (and so checked whole, module by module) before anything in the directory
     // changes: a refused checkpoint leaves the run as it was.
@@ -223,6 +225,7 @@ fn prepare_resume(args: &RunArgs, dir: &Path) -> Result<Prepared, Refused> {
         out_dir: dir.to_path_buf(),
         first_episode: checkpoint.episode,
         episodes_total,
+        facts,
     })
 }
 
@@ -266,15 +269,6 @@ fn episodes_total(agent: &Agent, settings: &Settings) -> Option<u64> {
     })
 }
 
-/// The first learning manager: its `episode_start` events are the episode boundaries.
-fn manager_of(agent: &Agent) -> Option<String> {
-    let g = &agent.graph.graph;
-    g.node_indices()
-        .map(|i| &g[i])
-        .find(|n| n.spec.type_name == MANAGER_TYPE)
-        .map(|n| n.name.clone())
-}
-
 /// Temporary files of atomic writes a killed run left behind.
 fn remove_stale_temporaries(dir: &Path) {
     let Ok(entries) = std::fs::read_dir(dir) else {
@@ -296,13 +290,17 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
         out_dir,
         first_episode,
         episodes_total,
+        facts,
     } = p;
-    let checkpoints = Rc::new(RefCell::new(Checkpointer::new(
-        out_dir.clone(),
-        Cadence::from_count(settings.checkpoint_every),
-        first_episode,
-        episodes_total,
-    )));
+    let checkpoints = Rc::new(RefCell::new(
+        Checkpointer::new(
+            out_dir.clone(),
+            Cadence::from_count(settings.checkpoint_every),
+            first_episode,
+            episodes_total,
+        )
+        .with_managers(facts.managers.clone()),
+    ));
     match &manager {
         Some(m) => {
             let hook = checkpoints.clone();
@@ -320,16 +318,14 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
     }
     install_interrupt_handler(runtime.interrupt_flag());
 
-    let bar = progress_bar(quiet);
-    let shown = bar.clone();
+    // The live keyboard view draws the terminal itself: no bar beside it.
+    let live_keys = facts.keyboard_on_terminal && std::io::stdin().is_terminal();
+    let mut display = Display::new(quiet || live_keys, episodes_total, first_episode);
+    let bar = display.bar();
     let last = Rc::new(std::cell::Cell::new(None::<f64>));
     let last_seen = last.clone();
     runtime.on_progress(move |p| {
-        if let Some(total) = p.episodes_total {
-            shown.set_length(total);
-        }
-        shown.set_position(p.episodes_done);
-        shown.set_message(format!("return {:.3}", p.last_return));
+        display.update(p);
         last_seen.set(Some(p.last_return));
     });
     let result = runtime.run();
@@ -377,8 +373,13 @@ fn execute(p: Prepared, quiet: bool) -> ExitCode {
             // The learning curve is derived from episodes.csv; a failure to draw it is no
             // reason to fail the run. A run of zero episodes has nothing to draw.
             let ended_an_episode = last.get().is_some();
-            if ended_an_episode && let Err(e) = crate::plot_cmd::learning_curve(&out_dir) {
-                eprintln!("warning: no learning curve plot: {e}");
+            if ended_an_episode
+                && let Some(log) = facts.log_files.first()
+                && let Err(e) = crate::plot_cmd::learning_curve_of(&out_dir, log)
+            {
+                eprintln!(
+                    "warning: no learning-curve plot: {e}\n  = note: the run itself is complete; `{log}` holds every episode"
+                );
             }
             if !quiet {
                 let how = match outcome {
@@ -438,20 +439,6 @@ fn install_interrupt_handler(flag: Arc<AtomicBool>) {
             "warning: cannot catch Ctrl-C ({e}); an interrupt will lose the episode in progress"
         );
     }
-}
-
-fn progress_bar(quiet: bool) -> ProgressBar {
-    if quiet {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::new(0);
-    bar.set_style(
-        ProgressStyle::with_template("episode {pos}/{len} [{bar:30}] {msg}  eta {eta}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    bar.enable_steady_tick(Duration::from_millis(200));
-    bar
 }
 
 /// `--out`, or `runs/AGENT-seedN` numbered `-2`, `-3`, ... when it already exists.

@@ -22,6 +22,8 @@ pub struct Checkpointer {
     last_write: Instant,
     started: Instant,
     warned_unclean: bool,
+    /// The agent's learning managers, for the warning about unclean boundaries.
+    managers: Vec<String>,
     last_sync: Option<Instant>,
     /// The checkpoint on disk was written without syncing.
     unsynced: bool,
@@ -64,10 +66,18 @@ impl Checkpointer {
             last_write: Instant::now(),
             started: Instant::now(),
             warned_unclean: false,
+            managers: Vec::new(),
             // The first checkpoint of a short run is not synced at once either.
             last_sync: Some(Instant::now()),
             unsynced: false,
         }
+    }
+
+    /// Names the agent's learning managers (the first marks the episodes), so that the
+    /// warning about boundaries that cannot be checkpointed can say why.
+    pub fn with_managers(mut self, managers: Vec<String>) -> Self {
+        self.managers = managers;
+        self
     }
 
     /// The hook: call it from [`Runtime::on_boundary`](super::Runtime::on_boundary) for the
@@ -80,9 +90,7 @@ impl Checkpointer {
         self.episode = episode;
         if !b.clean {
             if !self.warned_unclean {
-                eprintln!(
-                    "warning: no checkpoint at episode {episode}: other events were queued with episode_start, so a resumed run could not re-create them"
-                );
+                eprintln!("{}", unclean_warning(episode, &self.managers));
                 self.warned_unclean = true;
             }
             return Ok(());
@@ -153,4 +161,20 @@ impl Checkpointer {
         self.unsynced = false;
         Ok(())
     }
+}
+
+/// Said once, when an episode starts while other events are still queued: a checkpoint then
+/// could not re-create them, so none is written at such a boundary.
+fn unclean_warning(episode: u64, managers: &[String]) -> String {
+    let why = match managers {
+        [first, others @ ..] if !others.is_empty() => format!(
+            "the agent has {} LearningManagers ({}) and `{first}` marks the episodes",
+            managers.len(),
+            managers.join(", ")
+        ),
+        _ => "a module emitted them together with episode_start".to_string(),
+    };
+    format!(
+        "warning: episode {episode} starts while other events are pending ({why}), so no checkpoint is written there, nor at later such starts\n  = note: the run itself goes on normally; only `--resume` after an interrupt is affected: it continues from the last checkpoint written, if any\n  = hint: for a resumable run, let a single LearningManager start the episodes"
+    )
 }
