@@ -121,7 +121,12 @@ fn scripted_gait_walks_two_metres() {
 
 #[test]
 fn fast_swings_topple_the_robot_and_the_task_sees_it() {
-    let mut env = env();
+    // A workspace as wide as the whip needs: the default one stops the foot where a step can
+    // still be taken (docs/humanoid.md, "Where a step can be taken").
+    let mut config = EnvConfig::default();
+    config.primitives.reach_x = [-0.3, 0.3];
+    config.primitives.reach_y = [0.14, 0.3];
+    let mut env = HumanoidEnv::new(Model::bundled(), config);
     env.run_action(Action::ToLeft).expect("chst");
     // Whip the swing foot diagonally out and back at the largest allowed sf steps (and put it
     // down if the robot is still up): the body sways off the stance foot and topples.

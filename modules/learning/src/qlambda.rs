@@ -470,6 +470,10 @@ impl Module for QLambda {
                     ),
                 };
                 drop(fa);
+                self.pending = true;
+                self.reward = 0.0;
+                ctx.publish(ACTION, Value::Action(self.action.clone()));
+                ctx.emit(ACTION_SIGNAL, Value::Action(self.action.clone()));
                 if explain {
                     if greedy {
                         self.alternatives.clear();
@@ -477,10 +481,6 @@ impl Module for QLambda {
                     let record = decision_record(value, &self.action, q, tau, &self.alternatives);
                     ctx.emit(DECISION, record);
                 }
-                self.pending = true;
-                self.reward = 0.0;
-                ctx.publish(ACTION, Value::Action(self.action.clone()));
-                ctx.emit(ACTION_SIGNAL, Value::Action(self.action.clone()));
             }
             REWARD => {
                 self.reward += value
@@ -692,7 +692,22 @@ mod tests {
             .unwrap();
         m.on_signal(STATE, &Value::Vector(vec![1.0, 0.0]), &mut ctx)
             .unwrap();
-        assert_eq!(ctx.take_emitted().len(), 1, "one action per state");
+        let emitted = ctx.take_emitted();
+        let on = |port: usize| emitted.iter().filter(move |(p, _)| *p == port);
+        assert_eq!(on(ACTION_SIGNAL).count(), 1, "one action per state");
+        // The decision record: the FA's one action, valued 0, drawn for sure.
+        let record: serde_json::Value =
+            serde_json::from_str(on(DECISION).next().unwrap().1.as_text().unwrap()).unwrap();
+        assert_eq!(record["state"], serde_json::json!([1.0, 0.0]));
+        assert_eq!(record["tau"], serde_json::json!(1.0));
+        let probs: Vec<f64> = record["alternatives"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a["prob"].as_f64().unwrap())
+            .collect();
+        assert_eq!(probs, vec![1.0]);
+        assert_eq!(record["value"], serde_json::json!(0.0));
         m.on_signal(REWARD, &Value::Real(1.0), &mut ctx).unwrap();
         // x' = (0, 1): target 1 + 0.5·0 = 1, α = 0.3 ⇒ θ_0 = 0.3
         m.on_signal(STATE, &Value::Vector(vec![0.0, 1.0]), &mut ctx)
@@ -752,7 +767,8 @@ mod tests {
             .unwrap();
         assert_eq!(fa.lock().params(), vec![0.0, 1.0]);
         let emitted = ctx.take_emitted();
-        assert_eq!(emitted[0].1.as_action().unwrap().index, 1);
+        let (_, action) = emitted.iter().find(|(p, _)| *p == ACTION_SIGNAL).unwrap();
+        assert_eq!(action.as_action().unwrap().index, 1);
     }
 
     #[test]

@@ -136,7 +136,15 @@ fn a_fast_swing_sequence_through_the_modules_falls_and_is_detected() {
     let key_file = format!("keys.file={:?}", file.display().to_string());
     let outcome = run_agent(
         "manual-keyboard.agent",
-        &[&key_file, "keys.after_keys=\"stop\"", "task.max_time=20"],
+        &[
+            &key_file,
+            "keys.after_keys=\"stop\"",
+            "task.max_time=20",
+            // A swing as wide as the whip needs: the default workspace would stop the foot
+            // where a step can still be taken (docs/humanoid.md).
+            "prims.reach_x=(-0.3, 0.3)",
+            "prims.reach_y=(0.14, 0.3)",
+        ],
         &out,
     );
     assert_eq!(
