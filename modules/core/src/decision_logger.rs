@@ -71,6 +71,7 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         Some(ConfigValue::Str(s)) if !s.is_empty() => s.clone(),
         _ => return Err(ConfigError::at("file", "must be a non-empty file name")),
     };
+    skyrs_api::check_run_file_name(&file).map_err(|e| ConfigError::at("file", e))?;
     let every = match args.config.get("every") {
         Some(ConfigValue::Int(n)) if *n >= 1 => *n as u64,
         _ => return Err(ConfigError::at("every", "must be an integer >= 1")),
@@ -108,7 +109,7 @@ pub struct DecisionLogger {
 
 impl DecisionLogger {
     fn logged(&self, episode: i64) -> bool {
-        episode.max(0) as u64 % self.every == 0
+        (episode.max(0) as u64).is_multiple_of(self.every)
     }
 
     /// Writes the pending decision with its reward and, at an episode's end, how it ended.
