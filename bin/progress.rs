@@ -247,9 +247,14 @@ mod tests {
 
     #[test]
     fn the_main_jobs_bar_counts_the_episodes_its_manager_runs() {
-        // The main job of a fresh clone, as `skyrs run agents/s-wf-qlfqi.agent` loads it.
+        // The main job of a fresh clone: the agent of the README's first command.
+        let readme = std::fs::read_to_string("README.md").unwrap();
+        let main_job = readme
+            .split_whitespace()
+            .find(|w| w.starts_with("agents/") && w.ends_with(".agent"))
+            .expect("the README's first command names an agent");
         let load = crate::cli::LoadArgs {
-            file: "agents/s-wf-qlfqi.agent".into(),
+            file: main_job.into(),
             set: vec![],
             path: vec![],
             seed: 1,
