@@ -103,6 +103,63 @@ impl StructuredFa {
             self.spaces.extend(0..self.subs.len());
         }
     }
+
+    /// The two-stage draw of (10); with `why`, also what it chose among (the same draws).
+    fn draw(
+        &mut self,
+        x: &[f64],
+        sel: Option<&[i64]>,
+        tau: f64,
+        rng: &mut ModuleRng,
+        out: &mut Action,
+        mut why: Option<&mut Vec<Alternative>>,
+    ) -> f64 {
+        self.fill_spaces(sel);
+        self.values.clear();
+        self.picked_weights.clear();
+        let mut inner = Vec::new();
+        for &p in &self.spaces {
+            let mut sub = self.subs[p].lock();
+            let v = match why.as_deref_mut() {
+                Some(why) => {
+                    let v = sub.select_explained(
+                        x,
+                        None,
+                        tau,
+                        rng,
+                        &mut self.candidates[p],
+                        &mut inner,
+                    );
+                    why.extend(inner.drain(..).map(|a| Alternative {
+                        space: p,
+                        stage: 1,
+                        ..a
+                    }));
+                    v
+                }
+                None => sub.select(x, None, tau, rng, &mut self.candidates[p]),
+            };
+            self.values.push(v);
+            self.picked_weights.push(self.weights[p]);
+        }
+        let i = boltzmann(rng, &self.values, Some(&self.picked_weights), tau);
+        if let Some(why) = why {
+            let probs = selection_probabilities(&self.values, Some(&self.picked_weights), tau);
+            for (k, &p) in self.spaces.iter().enumerate() {
+                why.push(Alternative {
+                    space: p,
+                    index: self.candidates[p].index,
+                    value: self.values[k],
+                    prob: probs[k],
+                    stage: 0,
+                });
+            }
+        }
+        let p = self.spaces[i];
+        out.clone_from(&self.candidates[p]);
+        out.space = p;
+        self.values[i]
+    }
 }
 
 impl ActionValue for StructuredFa {
@@ -141,21 +198,7 @@ impl ActionValue for StructuredFa {
         rng: &mut ModuleRng,
         out: &mut Action,
     ) -> f64 {
-        self.fill_spaces(sel);
-        self.values.clear();
-        self.picked_weights.clear();
-        for &p in &self.spaces {
-            let v = self.subs[p]
-                .lock()
-                .select(x, None, tau, rng, &mut self.candidates[p]);
-            self.values.push(v);
-            self.picked_weights.push(self.weights[p]);
-        }
-        let i = boltzmann(rng, &self.values, Some(&self.picked_weights), tau);
-        let p = self.spaces[i];
-        out.clone_from(&self.candidates[p]);
-        out.space = p;
-        self.values[i]
+        self.draw(x, sel, tau, rng, out, None)
     }
     /// Stage 1: each selectable sub-space's own alternatives (stage 1 entries, its draw's
     /// probabilities); stage 0: the candidates they proposed, with the probabilities of (10).
@@ -169,42 +212,7 @@ impl ActionValue for StructuredFa {
         why: &mut Vec<Alternative>,
     ) -> f64 {
         why.clear();
-        self.fill_spaces(sel);
-        self.values.clear();
-        self.picked_weights.clear();
-        let mut inner = Vec::new();
-        for &p in &self.spaces {
-            let v = self.subs[p].lock().select_explained(
-                x,
-                None,
-                tau,
-                rng,
-                &mut self.candidates[p],
-                &mut inner,
-            );
-            why.extend(inner.drain(..).map(|a| Alternative {
-                space: p,
-                stage: 1,
-                ..a
-            }));
-            self.values.push(v);
-            self.picked_weights.push(self.weights[p]);
-        }
-        let i = boltzmann(rng, &self.values, Some(&self.picked_weights), tau);
-        let probs = selection_probabilities(&self.values, Some(&self.picked_weights), tau);
-        for (k, &p) in self.spaces.iter().enumerate() {
-            why.push(Alternative {
-                space: p,
-                index: self.candidates[p].index,
-                value: self.values[k],
-                prob: probs[k],
-                stage: 0,
-            });
-        }
-        let p = self.spaces[i];
-        out.clone_from(&self.candidates[p]);
-        out.space = p;
-        self.values[i]
+        self.draw(x, sel, tau, rng, out, Some(why))
     }
     fn gradient(&mut self, x: &[f64], u: &Action, grad: &mut Gradient, offset: usize) -> f64 {
         let p = self.space_of(u);
