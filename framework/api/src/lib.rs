@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 
 pub mod config;
+pub mod declare;
 pub mod module;
 pub mod plugin;
 pub mod port;
@@ -13,6 +14,7 @@ pub mod value;
 pub use config::{
     Config, ConfigError, ConfigKey, ConfigType, ConfigValue, MAX_CONFIG_ELEMENTS, checked_size,
 };
+pub use declare::{ConfigField, FromValue, ModuleConfig, NoPorts, PortContext, Ports, expect};
 pub use module::{
     BuildArgs, Context, ErrorKind, Factory, Module, ModuleError, ModuleSpec, ModuleType, Progress,
     RUN_FILES, RunInfo, SharedFactory, check_run_file_name,

@@ -160,6 +160,21 @@ pub trait Context {
     fn connections(&self, port: usize) -> usize;
     /// Calls the function connected to function input `input`.
     fn call(&mut self, input: usize, arg: &Value) -> Result<Value, ModuleError>;
+    /// Calls the function on the `connection`-th link of function input `input` (a list port).
+    fn call_at(
+        &mut self,
+        input: usize,
+        connection: usize,
+        arg: &Value,
+    ) -> Result<Value, ModuleError> {
+        if connection == 0 {
+            self.call(input, arg)
+        } else {
+            Err(ModuleError::new(format!(
+                "this context cannot call link {connection} of function input {input}"
+            )))
+        }
+    }
     /// Ends the run once the current handler returns (queued events are dropped).
     fn stop_run(&mut self);
     fn run_info(&self) -> &RunInfo;

@@ -390,12 +390,28 @@ impl Context for Ctx<'_> {
     }
 
     fn call(&mut self, input: usize, arg: &Value) -> Result<Value, ModuleError> {
+        self.call_at(input, 0, arg)
+    }
+
+    fn call_at(
+        &mut self,
+        input: usize,
+        connection: usize,
+        arg: &Value,
+    ) -> Result<Value, ModuleError> {
         let id = self.base + input;
-        let Some(&callee) = self.plan.links(id).first() else {
-            return Err(ModuleError::new(format!(
-                "function input `{}` is not connected",
-                self.plan.port_label(id)
-            )));
+        let Some(&callee) = self.plan.links(id).get(connection) else {
+            return Err(ModuleError::new(if connection == 0 {
+                format!(
+                    "function input `{}` is not connected",
+                    self.plan.port_label(id)
+                )
+            } else {
+                format!(
+                    "function input `{}` has no link {connection}",
+                    self.plan.port_label(id)
+                )
+            }));
         };
         let (m, p) = self.plan.owner[callee as usize];
         let (m, p) = (m as usize, p as usize);

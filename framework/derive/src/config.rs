@@ -1,0 +1,122 @@
+//! `#[derive(ModuleConfig)]`: a struct, one field per config key, becomes the module's config
+//! declaration (keys, types, defaults, docs); serde's `Deserialize` on the same struct reads it.
+
+use crate::docs::doc_string;
+use proc_macro2::TokenStream;
+use quote::quote;
+use syn::parse::{Parse, ParseStream};
+use syn::{Data, DeriveInput, Expr, Fields, Ident, Token};
+
+/// One `#[config(...)]` attribute: `default = EXPR` and/or `ty = CONFIGTYPE`.
+#[derive(Default)]
+struct ConfigAttr {
+    default: Option<Expr>,
+    ty: Option<Ident>,
+}
+
+impl Parse for ConfigAttr {
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        let mut attr = ConfigAttr::default();
+        while !input.is_empty() {
+            let key: Ident = input.parse()?;
+            input.parse::<Token![=]>()?;
+            match key.to_string().as_str() {
+                "default" => attr.default = Some(input.parse()?),
+                "ty" => attr.ty = Some(input.parse()?),
+                other => {
+                    return Err(syn::Error::new(
+                        key.span(),
+                        format!(
+                            "unknown config option `{other}` (expected default = EXPR, ty = TYPE)"
+                        ),
+                    ));
+                }
+            }
+            if input.is_empty() {
+                break;
+            }
+            input.parse::<Token![,]>()?;
+        }
+        Ok(attr)
+    }
+}
+
+pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
+    let Data::Struct(data) = &input.data else {
+        return Err(syn::Error::new(
+            input.ident.span(),
+            "#[derive(ModuleConfig)] goes on a struct with one field per config key",
+        ));
+    };
+    let fields = match &data.fields {
+        Fields::Named(named) => named.named.iter().collect::<Vec<_>>(),
+        Fields::Unit => Vec::new(),
+        Fields::Unnamed(_) => {
+            return Err(syn::Error::new(
+                input.ident.span(),
+                "config fields need names (they are the keys)",
+            ));
+        }
+    };
+    let mut keys = Vec::new();
+    for field in fields {
+        let ident = field.ident.as_ref().expect("named field");
+        let name = ident.to_string();
+        let name = name.strip_prefix("r#").unwrap_or(&name).to_string();
+        let field_ty = &field.ty;
+        let mut attr = ConfigAttr::default();
+        for a in field.attrs.iter().filter(|a| a.path().is_ident("config")) {
+            let parsed: ConfigAttr = a.parse_args()?;
+            attr.default = parsed.default.or(attr.default);
+            attr.ty = parsed.ty.or(attr.ty);
+        }
+        let doc = doc_string(&field.attrs).ok_or_else(|| {
+            syn::Error::new(ident.span(), "document the config key with a /// comment")
+        })?;
+        let (ty, default) = match &attr.ty {
+            // A type the field's Rust type does not tell (an enum read from a string, a block):
+            // the default is written as a config value.
+            Some(t) => (
+                quote!(::skyrs_api::ConfigType::#t),
+                attr.default
+                    .as_ref()
+                    .map(|d| quote!(::skyrs_api::ConfigValue::from(#d))),
+            ),
+            None => (
+                quote!(<#field_ty as ::skyrs_api::ConfigField>::TYPE),
+                attr.default.as_ref().map(|d| {
+                    let typed = match d {
+                        Expr::Lit(syn::ExprLit {
+                            lit: syn::Lit::Str(_),
+                            ..
+                        }) => quote!(::std::string::String::from(#d)),
+                        _ => quote!(#d),
+                    };
+                    quote!({
+                        let default: #field_ty = #typed;
+                        ::skyrs_api::ConfigField::to_config_value(&default)
+                    })
+                }),
+            ),
+        };
+        let default = match default {
+            Some(d) => quote!(::core::option::Option::Some(#d)),
+            None => quote!(::core::option::Option::None),
+        };
+        keys.push(quote!(::skyrs_api::ConfigKey {
+            name: #name,
+            ty: #ty,
+            default: #default,
+            doc: #doc,
+        }));
+    }
+    let name = &input.ident;
+    let (impl_generics, ty_generics, where_clause) = input.generics.split_for_impl();
+    Ok(quote! {
+        impl #impl_generics ::skyrs_api::ModuleConfig for #name #ty_generics #where_clause {
+            fn keys() -> ::std::vec::Vec<::skyrs_api::ConfigKey> {
+                ::std::vec![#(#keys),*]
+            }
+        }
+    })
+}
