@@ -13,10 +13,11 @@ learner.config = {
   tau = { init = 1.0, decay = 0.002 }
 }
 
-// sub-space p of the structured FA is port sub<p>: 0 chst, 1 dwnft, 2 sf (as the primitives)
-connect q_chst.fa, q.sub0
-connect q_dwnft.fa, q.sub1
-connect q_sf.fa, q.sub2
+// sub-space p of the structured FA is the p-th link of `sub`, in connection order: 0 chst,
+// 1 dwnft, 2 sf (as the primitives)
+connect q_chst.fa, q.sub
+connect q_dwnft.fa, q.sub
+connect q_sf.fa, q.sub
 connect q.fa, learner.fa
 
 include "learner-wiring.inc"

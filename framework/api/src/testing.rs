@@ -26,6 +26,7 @@ pub fn build_with_defaults(
 }
 
 type CallHandler = Box<dyn FnMut(usize, &Value) -> Result<Value, ModuleError>>;
+type CallAtHandler = Box<dyn FnMut(usize, usize, &Value) -> Result<Value, ModuleError>>;
 
 pub struct TestContext {
     /// `(signal port, value)` in emission order.
@@ -36,7 +37,10 @@ pub struct TestContext {
     pub inputs: HashMap<usize, Value>,
     pub info: RunInfo,
     pub stopped: bool,
+    /// How many links a port has, where a test says (list ports); others have one if served.
+    pub links: HashMap<usize, usize>,
     call: Option<CallHandler>,
+    call_at: Option<CallAtHandler>,
     name: String,
 }
 
@@ -54,7 +58,9 @@ impl TestContext {
             inputs: HashMap::new(),
             info: RunInfo::default(),
             stopped: false,
+            links: HashMap::new(),
             call: None,
+            call_at: None,
             name: "test".into(),
         }
     }
@@ -65,6 +71,16 @@ impl TestContext {
         f: impl FnMut(usize, &Value) -> Result<Value, ModuleError> + 'static,
     ) -> Self {
         self.call = Some(Box::new(f));
+        self
+    }
+
+    /// Answers `ctx.call_at(input, link, arg)` (calls on list ports) with `f(input, link, arg)`;
+    /// plain calls are link 0.
+    pub fn on_call_at(
+        mut self,
+        f: impl FnMut(usize, usize, &Value) -> Result<Value, ModuleError> + 'static,
+    ) -> Self {
+        self.call_at = Some(Box::new(f));
         self
     }
 
@@ -88,12 +104,23 @@ impl Context for TestContext {
         (connection == 0).then(|| self.inputs.get(&input)).flatten()
     }
     fn connections(&self, port: usize) -> usize {
-        usize::from(self.inputs.contains_key(&port) || self.call.is_some())
+        match self.links.get(&port) {
+            Some(&n) => n,
+            None => usize::from(
+                self.inputs.contains_key(&port) || self.call.is_some() || self.call_at.is_some(),
+            ),
+        }
     }
     fn call(&mut self, input: usize, arg: &Value) -> Result<Value, ModuleError> {
-        match &mut self.call {
-            Some(f) => f(input, arg),
-            None => Err(ModuleError::new("TestContext: no call handler set")),
+        self.call_at(input, 0, arg)
+    }
+    fn call_at(&mut self, input: usize, link: usize, arg: &Value) -> Result<Value, ModuleError> {
+        match (&mut self.call_at, &mut self.call) {
+            (Some(f), _) => f(input, link, arg),
+            (None, Some(f)) if link == 0 => f(input, arg),
+            _ => Err(ModuleError::new(format!(
+                "TestContext: no call handler for link {link} of port {input}"
+            ))),
         }
     }
     fn stop_run(&mut self) {

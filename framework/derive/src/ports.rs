@@ -2,7 +2,7 @@
 
 use crate::docs::{doc_string, snake_case};
 use proc_macro2::TokenStream;
-use quote::{format_ident, quote};
+use quote::quote;
 use syn::parse::{Parse, ParseStream};
 use syn::spanned::Spanned;
 use syn::{Data, DeriveInput, Expr, Ident, LitInt, LitStr, Token};
@@ -123,6 +123,23 @@ fn port_type(ty: &Expr) -> TokenStream {
     }
 }
 
+/// One variant: a port of its own, or a flattened set of ports shared with other modules.
+enum Entry<'a> {
+    Port {
+        ident: &'a Ident,
+        name: String,
+        spec: TokenStream,
+    },
+    Flatten {
+        ident: &'a Ident,
+        ty: &'a syn::Type,
+    },
+}
+
+fn is_flatten(attr: &syn::Attribute) -> bool {
+    attr.parse_args::<Ident>().is_ok_and(|i| i == "flatten")
+}
+
 pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
     let Data::Enum(data) = &input.data else {
         return Err(syn::Error::new(
@@ -131,17 +148,9 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
         ));
     };
     let name = &input.ident;
-    let mut specs = Vec::new();
-    let mut names = Vec::new();
-    let mut variants = Vec::new();
-    let mut seen: Vec<(String, proc_macro2::Span)> = Vec::new();
+    let mut entries = Vec::new();
+    let mut seen: Vec<((String, String), proc_macro2::Span)> = Vec::new();
     for v in &data.variants {
-        if !v.fields.is_empty() || v.discriminant.is_some() {
-            return Err(syn::Error::new(
-                v.span(),
-                "a port variant has no fields and no explicit discriminant (its index is its position)",
-            ));
-        }
         let attrs: Vec<_> = v
             .attrs
             .iter()
@@ -150,9 +159,40 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
         let [attr] = attrs.as_slice() else {
             return Err(syn::Error::new(
                 v.ident.span(),
-                "each port variant needs exactly one #[port(KIND, TYPE, ...)] attribute",
+                "each port variant needs exactly one #[port(KIND, TYPE, ...)] or #[port(flatten)] attribute",
             ));
         };
+        if v.discriminant.is_some() {
+            return Err(syn::Error::new(
+                v.span(),
+                "a port variant has no explicit discriminant (its index is its position)",
+            ));
+        }
+        if is_flatten(attr) {
+            let syn::Fields::Unnamed(fields) = &v.fields else {
+                return Err(syn::Error::new(
+                    v.span(),
+                    "a flattened variant holds one other `Ports` enum: `Learner(LearnerPort)`",
+                ));
+            };
+            let [field] = fields.unnamed.iter().collect::<Vec<_>>()[..] else {
+                return Err(syn::Error::new(
+                    v.span(),
+                    "a flattened variant holds exactly one type",
+                ));
+            };
+            entries.push(Entry::Flatten {
+                ident: &v.ident,
+                ty: &field.ty,
+            });
+            continue;
+        }
+        if !v.fields.is_empty() {
+            return Err(syn::Error::new(
+                v.span(),
+                "a port variant has no fields (or is `#[port(flatten)] Name(OtherPorts)`)",
+            ));
+        }
         let attr: PortAttr = attr.parse_args()?;
         let doc = doc_string(&v.attrs).ok_or_else(|| {
             syn::Error::new(v.ident.span(), "document the port with a /// comment")
@@ -161,26 +201,27 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
             .name
             .as_ref()
             .map_or_else(|| snake_case(&v.ident.to_string()), LitStr::value);
-        if let Some((_, first)) = seen.iter().find(|(n, _)| *n == port_name) {
-            let mut e =
-                syn::Error::new(v.ident.span(), format!("a second port named `{port_name}`"));
+        // One name may serve two kinds (an `action` signal and an `action` out): a connection
+        // picks the port by the kind of its other end. Two ports of one name and kind would be
+        // ambiguous.
+        let key = (port_name.clone(), attr.kind.to_string());
+        if let Some((_, first)) = seen.iter().find(|(k, _)| *k == key) {
+            let mut e = syn::Error::new(
+                v.ident.span(),
+                format!("a second {} port named `{port_name}`", key.1),
+            );
             e.combine(syn::Error::new(*first, "the first one"));
             return Err(e);
         }
-        seen.push((port_name.clone(), v.ident.span()));
+        seen.push((key, v.ident.span()));
         let kind = &attr.kind;
-        let ctor = if kind == "input" {
-            format_ident!("input")
-        } else {
-            kind.clone()
-        };
         let ty = port_type(&attr.ty);
         let mut spec = match &attr.ret {
             Some(ret) => {
                 let ret = port_type(ret);
-                quote!(::skyrs_api::PortSpec::#ctor(#port_name, #ty, #ret, #doc))
+                quote!(::skyrs_api::PortSpec::#kind(#port_name, #ty, #ret, #doc))
             }
-            None => quote!(::skyrs_api::PortSpec::#ctor(#port_name, #ty, #doc)),
+            None => quote!(::skyrs_api::PortSpec::#kind(#port_name, #ty, #doc)),
         };
         if attr.required {
             spec = quote!(#spec.required());
@@ -190,12 +231,63 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
             Some(Some(n)) => spec = quote!(#spec.max_connections(Some(#n))),
             None => {}
         }
-        specs.push(spec);
-        names.push(port_name);
-        variants.push(&v.ident);
+        entries.push(Entry::Port {
+            ident: &v.ident,
+            name: port_name,
+            spec,
+        });
     }
-    let count = variants.len();
-    let indices = 0..count;
+
+    // Each entry's first index: the sum of the sizes before it.
+    let mut offset = quote!(0usize);
+    let mut count_parts = Vec::new();
+    let mut push_specs = Vec::new();
+    let mut index_arms = Vec::new();
+    let mut from_arms = Vec::new();
+    let mut name_arms = Vec::new();
+    let mut from_impls = Vec::new();
+    for entry in &entries {
+        match entry {
+            Entry::Port {
+                ident,
+                name: port_name,
+                spec,
+            } => {
+                push_specs.push(quote!(specs.push(#spec);));
+                index_arms.push(quote!(Self::#ident => #offset,));
+                from_arms.push(quote!(
+                    if index == #offset {
+                        return ::core::option::Option::Some(Self::#ident);
+                    }
+                ));
+                name_arms.push(quote!(Self::#ident => #port_name,));
+                count_parts.push(quote!(1usize));
+                offset = quote!((#offset + 1usize));
+            }
+            Entry::Flatten { ident, ty } => {
+                let count = quote!(<#ty as ::skyrs_api::Ports>::COUNT);
+                push_specs.push(quote!(specs.extend(<#ty as ::skyrs_api::Ports>::specs());));
+                index_arms.push(
+                    quote!(Self::#ident(inner) => #offset + ::skyrs_api::Ports::index(inner),),
+                );
+                from_arms.push(quote!(
+                    if (#offset..#offset + #count).contains(&index) {
+                        return <#ty as ::skyrs_api::Ports>::from_index(index - #offset).map(Self::#ident);
+                    }
+                ));
+                name_arms.push(quote!(Self::#ident(inner) => ::skyrs_api::Ports::name(inner),));
+                from_impls.push(quote!(
+                    impl ::core::convert::From<#ty> for #name {
+                        fn from(inner: #ty) -> Self {
+                            Self::#ident(inner)
+                        }
+                    }
+                ));
+                count_parts.push(count.clone());
+                offset = quote!((#offset + #count));
+            }
+        }
+    }
     let (impl_generics, ty_generics, where_clause) = input.generics.split_for_impl();
     Ok(quote! {
         impl #impl_generics ::core::clone::Clone for #name #ty_generics #where_clause {
@@ -215,23 +307,28 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
             }
         }
         impl #impl_generics ::core::cmp::Eq for #name #ty_generics #where_clause {}
+        #(#from_impls)*
         impl #impl_generics ::skyrs_api::Ports for #name #ty_generics #where_clause {
-            const COUNT: usize = #count;
+            const COUNT: usize = 0usize #(+ #count_parts)*;
             fn specs() -> ::std::vec::Vec<::skyrs_api::PortSpec> {
-                ::std::vec![#(#specs),*]
+                let mut specs = ::std::vec::Vec::with_capacity(Self::COUNT);
+                #(#push_specs)*
+                specs
             }
+            #[inline]
             fn index(self) -> usize {
-                self as usize
-            }
-            fn from_index(index: usize) -> ::core::option::Option<Self> {
-                match index {
-                    #(#indices => ::core::option::Option::Some(Self::#variants),)*
-                    _ => ::core::option::Option::None,
+                match self {
+                    #(#index_arms)*
                 }
             }
+            fn from_index(index: usize) -> ::core::option::Option<Self> {
+                #(#from_arms)*
+                ::core::option::Option::None
+            }
             fn name(self) -> &'static str {
-                const NAMES: [&str; #count] = [#(#names),*];
-                NAMES[self as usize]
+                match self {
+                    #(#name_arms)*
+                }
             }
         }
     })

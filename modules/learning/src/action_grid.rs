@@ -4,8 +4,8 @@
 
 use crate::ngnet::Grid;
 use skyrs_api::{
-    Action, BuildArgs, ConfigError, ConfigKey, ConfigType, ConfigValue, Context, Module,
-    ModuleError, ModuleSpec, PortSpec, PortType, Value,
+    Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec,
+    PortContext, Ports, Value, expect,
 };
 
 /// The grid points, the first dimension varying slowest (index i ↦ point i).
@@ -35,48 +35,41 @@ pub fn map_action(action: &mut Action, space: usize, points: &[Vec<f64>]) -> Res
     Ok(())
 }
 
-const ACTION_IN: usize = 0;
-const ACTION_OUT: usize = 1;
+/// ActionGrid's ports.
+#[derive(Ports)]
+enum Port {
+    /// an action from the learner
+    #[port(slot, Action, required, name = "action")]
+    ActionIn,
+    /// the same action, with `params` set to its grid point if it is of sub-space `space`
+    #[port(signal, Action, name = "action")]
+    ActionOut,
+}
+
+/// ActionGrid's configuration.
+#[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
+struct Cfg {
+    /// the sub-space whose discrete actions are grid points
+    #[config(default = 0)]
+    space: i64,
+    /// grid points per dimension
+    #[config(default = vec![3, 3])]
+    levels: Vec<i64>,
+    /// lower end per dimension
+    min: Vec<f64>,
+    /// upper end per dimension
+    max: Vec<f64>,
+}
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "ActionGrid",
-        doc: "Maps a discrete action (index i) of sub-space `space` to the continuous action at point i of a grid over [min, max] (`levels` per dimension, first dimension slowest); other actions pass through. Put it between a learner using a discretised FA and the task.",
-        ports: vec![
-            PortSpec::slot("action", PortType::Action, "an action from the learner").required(),
-            PortSpec::signal(
-                "action",
-                PortType::Action,
-                "the same action, with `params` set to its grid point if it is of sub-space `space`",
-            ),
-        ],
-        config: vec![
-            ConfigKey::int(
-                "space",
-                0,
-                "the sub-space whose discrete actions are grid points",
-            ),
-            ConfigKey::new(
-                "levels",
-                ConfigType::IntList,
-                ConfigValue::List(vec![ConfigValue::Int(3), ConfigValue::Int(3)]),
-                "grid points per dimension",
-            ),
-            ConfigKey::required("min", ConfigType::RealList, "lower end per dimension"),
-            ConfigKey::required("max", ConfigType::RealList, "upper end per dimension"),
-        ],
-    }
+    ModuleSpec::declare::<Port, Cfg>(
+        "ActionGrid",
+        "Maps a discrete action (index i) of sub-space `space` to the continuous action at point i of a grid over [min, max] (`levels` per dimension, first dimension slowest); other actions pass through. Put it between a learner using a discretised FA and the task.",
+    )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    #[derive(serde::Deserialize)]
-    struct Cfg {
-        space: i64,
-        levels: Vec<i64>,
-        min: Vec<f64>,
-        max: Vec<f64>,
-    }
-    let c: Cfg = args.config.deserialize()?;
+    let c = Cfg::from_config(args.config)?;
     if c.space < 0 {
         return Err(ConfigError::at("space", "must be 0 or more"));
     }
@@ -112,14 +105,15 @@ impl Module for ActionGrid {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        debug_assert_eq!(slot, ACTION_IN);
-        let mut a = value
-            .as_action()
-            .ok_or_else(|| ModuleError::bad_value("action", value))?
-            .clone();
-        map_action(&mut a, self.space, &self.points).map_err(ModuleError::new)?;
-        ctx.emit(ACTION_OUT, Value::Action(a));
-        Ok(())
+        match Port::of(slot)? {
+            Port::ActionIn => {
+                let mut a = expect::<&Action, _>(Port::ActionIn, value)?.clone();
+                map_action(&mut a, self.space, &self.points).map_err(ModuleError::new)?;
+                ctx.send(Port::ActionOut, a);
+                Ok(())
+            }
+            other => Err(other.unhandled()),
+        }
     }
 }
 

@@ -11,7 +11,7 @@
 //! to it. `sel` is the selectable set P(x) (sub-space indices for the structured FA, action
 //! indices for a discrete FA; `None`: everything is selectable).
 
-use skyrs_api::{Action, Context, ModuleError, ModuleRng, PortSpec, PortType, Value};
+use skyrs_api::{Action, Context, ModuleError, ModuleRng, PortContext, PortType, Ports, Value};
 use std::ops::Range;
 use std::sync::{Arc, Mutex, MutexGuard};
 
@@ -201,27 +201,32 @@ impl FaRef {
     }
 
     /// Calls function input `port` of the calling module and takes the handle it returns.
-    pub fn fetch(ctx: &mut dyn Context, port: usize, name: &str) -> Result<FaRef, ModuleError> {
-        let v = ctx.call(port, &Value::Unit)?;
-        v.downcast_ref::<FaRef>()
-            .cloned()
-            .ok_or_else(|| ModuleError::new(format!("port `{name}` did not return an FA handle")))
+    pub fn fetch<P: Ports>(ctx: &mut dyn Context, port: P) -> Result<FaRef, ModuleError> {
+        Self::fetch_at(ctx, port, 0)
+    }
+
+    /// As [`fetch`](Self::fetch), from the `link`-th link of a list port.
+    pub fn fetch_at<P: Ports>(
+        ctx: &mut dyn Context,
+        port: P,
+        link: usize,
+    ) -> Result<FaRef, ModuleError> {
+        let v = ctx.invoke_at(port, link, &Value::Unit)?;
+        v.downcast_ref::<FaRef>().cloned().ok_or_else(|| {
+            ModuleError::new(format!(
+                "port `{}` (link {link}) did not return an FA handle",
+                port.name()
+            ))
+        })
     }
 }
 
-/// The `fa` function port every FA module offers.
-pub fn fa_out_port() -> PortSpec {
-    PortSpec::fn_out(
-        "fa",
-        PortType::Unit,
-        FaRef::port_type(),
-        "handle to this function approximator (connect to a learner's `fa`)",
-    )
-}
-
-/// A learner's (or structured FA's) port taking an FA handle.
-pub fn fa_in_port(name: &'static str, doc: &'static str) -> PortSpec {
-    PortSpec::fn_in(name, PortType::Unit, FaRef::port_type(), doc)
+/// The one port every FA module offers.
+#[derive(Ports)]
+pub enum FaPort {
+    /// handle to this function approximator (connect to a learner's `fa`)
+    #[port(fn_out, Unit -> FaRef::port_type())]
+    Fa,
 }
 
 /// Whether index `i` is in the selectable set (`None`: all are).

@@ -16,11 +16,11 @@
 //! about which action is better and would otherwise fill the store whenever their return beats
 //! the early falls. The paper does not mention it.
 
-use crate::fa::{ActionValue, FaRef, Gradient, fa_in_port};
+use crate::fa::{ActionValue, FaRef, Gradient};
 use crate::qlambda::Observed;
 use skyrs_api::{
-    Action, BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleSpec, PortSpec,
-    PortType, Value,
+    Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec,
+    PortContext, Ports, Value, expect,
 };
 
 /// A state as the FA sees it: features and P(x).
@@ -167,59 +167,79 @@ pub fn reward_deviation(episode: &Episode) -> f64 {
     (sq - mean * mean).max(0.0).sqrt()
 }
 
-const EPISODE_START: usize = 0;
-const STATE: usize = 1;
-const ACTION: usize = 2;
-const REWARD: usize = 3;
-const END_OF_EPISODE: usize = 4;
-const EPISODE_END: usize = 5;
-const SELECTABLE: usize = 6;
-const FEATURES: usize = 7;
-const FA: usize = 8;
-const ITERATIONS: usize = 9;
-const FIT_ERROR: usize = 10;
+/// FittedQ's ports.
+#[derive(Ports)]
+enum Port {
+    /// begin recording an episode
+    #[port(slot, Int, required)]
+    EpisodeStart,
+    /// a state of the task (as the learner sees it)
+    #[port(slot, Vector, required)]
+    State,
+    /// the action taken in the last state (the learner's action)
+    #[port(slot, Action, required)]
+    Action,
+    /// reward of the last action
+    #[port(slot, Real, required)]
+    Reward,
+    /// true: the last sample is terminal; false: cut off, the unanswered action is dropped
+    #[port(slot, Bool, required)]
+    EndOfEpisode,
+    /// close the episode; every `interval` episodes run one iteration (connect the manager's episode_end)
+    #[port(slot, Int, required)]
+    EpisodeEnd,
+    /// P(x) of the current state, stored with it
+    #[port(input, IntList)]
+    Selectable,
+    /// state → features, as for the learner
+    #[port(fn_in, Vector -> Vector)]
+    Features,
+    /// the FA to fit (the same one the learner uses)
+    #[port(fn_in, Unit -> FaRef::port_type(), required)]
+    Fa,
+    /// iterations done
+    #[port(out, Int)]
+    Iterations,
+    /// mean squared error against the targets before the last iteration
+    #[port(out, Real)]
+    FitError,
+}
+
+/// FittedQ's configuration.
+#[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
+struct Cfg {
+    /// discount factor γ of eq. 3
+    #[config(default = 0.95)]
+    gamma: f64,
+    /// step size of the least-squares gradient descent
+    #[config(default = 0.05)]
+    alpha: f64,
+    /// N_FQI: episodes between iterations
+    #[config(default = 3)]
+    interval: i64,
+    /// N_smp: iterate over the samples of this many best episodes
+    #[config(default = 10)]
+    top_episodes: i64,
+    /// gradient-descent passes over the samples per iteration
+    #[config(default = 1)]
+    epochs: i64,
+    /// ρ: use an episode only if the standard deviation of its per-action rewards exceeds ρ times the largest seen (SkyAI's MinRewardDeviationRate; 0: off)
+    #[config(default = 0.0)]
+    min_reward_deviation_rate: f64,
+    /// with ρ > 0, also drop stored episodes that fall below the bar as it rises (SkyAI's EliminateSampleByDeviation)
+    #[config(default = true)]
+    eliminate_by_deviation: bool,
+}
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "FittedQ",
-        doc: "Fitted Q iteration (paper eqs. 2, 3) beside a learner on the same FA: records the four-tuples of each episode (connect the task's state/reward/end_of_episode and the learner's action), and every `interval` episodes fits the FA once to R + γ max_u Q(x', u) over the samples of the `top_episodes` best episodes by return.",
-        ports: vec![
-            PortSpec::slot("episode_start", PortType::Int, "begin recording an episode").required(),
-            PortSpec::slot("state", PortType::Vector, "a state of the task (as the learner sees it)").required(),
-            PortSpec::slot("action", PortType::Action, "the action taken in the last state (the learner's action)").required(),
-            PortSpec::slot("reward", PortType::Real, "reward of the last action").required(),
-            PortSpec::slot("end_of_episode", PortType::Bool, "true: the last sample is terminal; false: cut off, the unanswered action is dropped").required(),
-            PortSpec::slot("episode_end", PortType::Int, "close the episode; every `interval` episodes run one iteration (connect the manager's episode_end)").required(),
-            PortSpec::input("selectable", PortType::IntList, "P(x) of the current state, stored with it"),
-            PortSpec::fn_in("features", PortType::Vector, PortType::Vector, "state → features, as for the learner"),
-            fa_in_port("fa", "the FA to fit (the same one the learner uses)").required(),
-            PortSpec::out("iterations", PortType::Int, "iterations done"),
-            PortSpec::out("fit_error", PortType::Real, "mean squared error against the targets before the last iteration"),
-        ],
-        config: vec![
-            ConfigKey::real("gamma", 0.95, "discount factor γ of eq. 3"),
-            ConfigKey::real("alpha", 0.05, "step size of the least-squares gradient descent"),
-            ConfigKey::int("interval", 3, "N_FQI: episodes between iterations"),
-            ConfigKey::int("top_episodes", 10, "N_smp: iterate over the samples of this many best episodes"),
-            ConfigKey::int("epochs", 1, "gradient-descent passes over the samples per iteration"),
-            ConfigKey::real("min_reward_deviation_rate", 0.0, "ρ: use an episode only if the standard deviation of its per-action rewards exceeds ρ times the largest seen (SkyAI's MinRewardDeviationRate; 0: off)"),
-            ConfigKey::bool("eliminate_by_deviation", true, "with ρ > 0, also drop stored episodes that fall below the bar as it rises (SkyAI's EliminateSampleByDeviation)"),
-        ],
-    }
+    ModuleSpec::declare::<Port, Cfg>(
+        "FittedQ",
+        "Fitted Q iteration (paper eqs. 2, 3) beside a learner on the same FA: records the four-tuples of each episode (connect the task's state/reward/end_of_episode and the learner's action), and every `interval` episodes fits the FA once to R + γ max_u Q(x', u) over the samples of the `top_episodes` best episodes by return.",
+    )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    #[derive(serde::Deserialize)]
-    struct Cfg {
-        gamma: f64,
-        alpha: f64,
-        interval: i64,
-        top_episodes: i64,
-        epochs: i64,
-        min_reward_deviation_rate: f64,
-        eliminate_by_deviation: bool,
-    }
-    let cfg: Cfg = args.config.deserialize()?;
+    let cfg = Cfg::from_config(args.config)?;
     if !(0.0..1.0).contains(&cfg.min_reward_deviation_rate) {
         return Err(ConfigError::at(
             "min_reward_deviation_rate",
@@ -509,8 +529,8 @@ impl Module for FqiModule {
     }
 
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        self.fa = Some(FaRef::fetch(ctx, FA, "fa")?);
-        ctx.publish(ITERATIONS, Value::Int(0));
+        self.fa = Some(FaRef::fetch(ctx, Port::Fa)?);
+        ctx.set(Port::Iterations, 0i64);
         Ok(())
     }
 
@@ -520,14 +540,15 @@ impl Module for FqiModule {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            EPISODE_START => {
+        match Port::of(slot)? {
+            Port::EpisodeStart => {
                 self.current = Episode::default();
                 self.pending = None;
                 self.reward = 0.0;
             }
-            STATE => {
-                self.obs.observe(value, ctx, FEATURES, SELECTABLE)?;
+            Port::State => {
+                self.obs
+                    .observe(value, ctx, Port::Features, Port::Selectable)?;
                 let idx = self.current.states.len();
                 self.current.states.push(StoredState {
                     x: std::mem::take(&mut self.obs.x),
@@ -545,22 +566,18 @@ impl Module for FqiModule {
                 // The action answering this state arrives next.
                 self.pending = Some((idx, Action::default()));
             }
-            ACTION => {
-                let a = value
-                    .as_action()
-                    .ok_or_else(|| ModuleError::bad_value("action", value))?;
+            Port::Action => {
+                let a: &Action = expect(Port::Action, value)?;
                 if let Some((_, u)) = &mut self.pending {
                     u.clone_from(a);
                 }
             }
-            REWARD => {
-                let r = value
-                    .as_real()
-                    .ok_or_else(|| ModuleError::bad_value("reward", value))?;
+            Port::Reward => {
+                let r: f64 = expect(Port::Reward, value)?;
                 self.reward += r;
                 self.current.ret += r;
             }
-            END_OF_EPISODE => {
+            Port::EndOfEpisode => {
                 if value.as_bool() == Some(true)
                     && let Some((x, u)) = self.pending.take()
                 {
@@ -573,7 +590,7 @@ impl Module for FqiModule {
                 }
                 self.pending = None;
             }
-            EPISODE_END => {
+            Port::EpisodeEnd => {
                 self.fqi.add_episode(std::mem::take(&mut self.current));
                 self.episodes += 1;
                 if self.episodes.is_multiple_of(self.interval)
@@ -583,11 +600,11 @@ impl Module for FqiModule {
                     let handle = self.fa.as_ref().expect("started");
                     let err = self.fqi.iterate(&mut *handle.lock());
                     self.iterations += 1;
-                    ctx.publish(ITERATIONS, Value::Int(self.iterations));
-                    ctx.publish(FIT_ERROR, Value::Real(err));
+                    ctx.set(Port::Iterations, self.iterations);
+                    ctx.set(Port::FitError, err);
                 }
             }
-            _ => return Err(ModuleError::bad_value("?", value)),
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }
@@ -753,41 +770,44 @@ mod tests {
             &[("interval", ConfigValue::Int(2))],
         );
         let handle = fa.clone();
-        let mut ctx = skyrs_api::testing::TestContext::new().on_call(move |port, arg| match port {
-            FA => Ok(handle.to_value()),
-            FEATURES => Ok(arg.clone()),
-            _ => unreachable!(),
-        });
+        let mut ctx =
+            skyrs_api::testing::TestContext::new().on_call(
+                move |port, arg| match Port::from_index(port) {
+                    Some(Port::Fa) => Ok(handle.to_value()),
+                    Some(Port::Features) => Ok(arg.clone()),
+                    _ => unreachable!(),
+                },
+            );
         m.start(&mut ctx).unwrap();
         let x = |v: f64| Value::Vector(vec![v]);
         let act = |i: usize| Value::Action(Action::discrete(0, i));
-        let mut send = |slot: usize, v: Value, ctx: &mut skyrs_api::testing::TestContext| {
-            m.on_signal(slot, &v, ctx).unwrap()
+        let mut send = |slot: Port, v: Value, ctx: &mut skyrs_api::testing::TestContext| {
+            m.on_signal(slot.index(), &v, ctx).unwrap()
         };
         // episode 0, terminal: x0 -a1-> (r 1) x1 -a0-> (r 2) end
-        send(EPISODE_START, Value::Int(0), &mut ctx);
-        send(STATE, x(1.0), &mut ctx);
-        send(ACTION, act(1), &mut ctx);
-        send(REWARD, Value::Real(1.0), &mut ctx);
-        send(STATE, x(0.5), &mut ctx);
-        send(ACTION, act(0), &mut ctx);
-        send(REWARD, Value::Real(2.0), &mut ctx);
-        send(END_OF_EPISODE, Value::Bool(true), &mut ctx);
-        send(EPISODE_END, Value::Int(0), &mut ctx);
+        send(Port::EpisodeStart, Value::Int(0), &mut ctx);
+        send(Port::State, x(1.0), &mut ctx);
+        send(Port::Action, act(1), &mut ctx);
+        send(Port::Reward, Value::Real(1.0), &mut ctx);
+        send(Port::State, x(0.5), &mut ctx);
+        send(Port::Action, act(0), &mut ctx);
+        send(Port::Reward, Value::Real(2.0), &mut ctx);
+        send(Port::EndOfEpisode, Value::Bool(true), &mut ctx);
+        send(Port::EpisodeEnd, Value::Int(0), &mut ctx);
         assert_eq!(
             fa.lock().params(),
             vec![0.0, 0.0],
             "no iteration after 1 of 2 episodes"
         );
         // episode 1, cut off: the action answering the last state is dropped
-        send(EPISODE_START, Value::Int(1), &mut ctx);
-        send(STATE, x(1.0), &mut ctx);
-        send(ACTION, act(0), &mut ctx);
-        send(REWARD, Value::Real(-1.0), &mut ctx);
-        send(STATE, x(1.0), &mut ctx);
-        send(ACTION, act(0), &mut ctx);
-        send(END_OF_EPISODE, Value::Bool(false), &mut ctx);
-        send(EPISODE_END, Value::Int(1), &mut ctx);
+        send(Port::EpisodeStart, Value::Int(1), &mut ctx);
+        send(Port::State, x(1.0), &mut ctx);
+        send(Port::Action, act(0), &mut ctx);
+        send(Port::Reward, Value::Real(-1.0), &mut ctx);
+        send(Port::State, x(1.0), &mut ctx);
+        send(Port::Action, act(0), &mut ctx);
+        send(Port::EndOfEpisode, Value::Bool(false), &mut ctx);
+        send(Port::EpisodeEnd, Value::Int(1), &mut ctx);
         let state = m.save_state().unwrap();
         let best: Vec<Episode> = state["best"]
             .as_array()

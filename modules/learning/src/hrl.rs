@@ -13,11 +13,11 @@
 //!   followed by the hierarchy's policy; the other lower modules do not change (their traces
 //!   wait for their next turn).
 
-use crate::fa::{FaRef, check_len, fa_in_port};
-use crate::qlambda::{Cfg, Observed, PengQ, TraceKind, episode_of, learner_ports};
+use crate::fa::{FaRef, check_len};
+use crate::qlambda::{Cfg, LearnerPort, Observed, PengQ, TraceKind, episode_of};
 use skyrs_api::{
-    Action, BuildArgs, ConfigError, Context, Module, ModuleError, ModuleRng, ModuleSpec, PortSpec,
-    PortType, Value, rng_from_seed,
+    Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleRng,
+    ModuleSpec, PortContext, Ports, Value, expect, rng_from_seed,
 };
 
 /// The two-layer learner without ports.
@@ -170,71 +170,40 @@ impl CohenHrl {
     }
 }
 
-const EPISODE_START: usize = 0;
-const STATE: usize = 1;
-const REWARD: usize = 2;
-const END_OF_EPISODE: usize = 3;
-const EPISODE: usize = 4;
-const SELECTABLE: usize = 5;
-const FEATURES: usize = 6;
-const HIGHER: usize = 7;
-const LOWER0: usize = 8;
-pub const MAX_LOWERS: usize = 8;
-const ACTION_SIGNAL: usize = LOWER0 + MAX_LOWERS;
-const ACTION: usize = ACTION_SIGNAL + 1;
-const MODULE: usize = ACTION + 1;
-const TD_ERROR: usize = MODULE + 1;
+/// CohenHRL's ports.
+#[derive(Ports)]
+enum Port {
+    #[port(flatten)]
+    Learner(LearnerPort),
+    /// FA of the higher module: a discrete FA with one action per lower module
+    #[port(fn_in, Unit -> FaRef::port_type(), required)]
+    Higher,
+    /// FAs of the lower modules, one link each, in connection order: link m is lower module m (sub-action space m)
+    #[port(fn_in, Unit -> FaRef::port_type(), required, many)]
+    Lower,
+    /// the chosen action: space = the lower module, then its sub-action
+    #[port(signal, Action, name = "action")]
+    ActionSignal,
+    /// the last chosen action
+    #[port(out, Action)]
+    Action,
+    /// the lower module chosen last
+    #[port(out, Int)]
+    Module,
+    /// e' of the higher module's last update
+    #[port(out, Real)]
+    TdError,
+}
 
 pub fn spec() -> ModuleSpec {
-    const NAMES: [&str; MAX_LOWERS] = [
-        "lower0", "lower1", "lower2", "lower3", "lower4", "lower5", "lower6", "lower7",
-    ];
-    const DOCS: [&str; MAX_LOWERS] = [
-        "FA of lower module 0 (sub-action space 0)",
-        "FA of lower module 1",
-        "FA of lower module 2",
-        "FA of lower module 3",
-        "FA of lower module 4",
-        "FA of lower module 5",
-        "FA of lower module 6",
-        "FA of lower module 7",
-    ];
-    let mut ports = learner_ports();
-    ports.push(
-        fa_in_port(
-            "higher",
-            "FA of the higher module: a discrete FA with one action per lower module",
-        )
-        .required(),
-    );
-    for m in 0..MAX_LOWERS {
-        let p = fa_in_port(NAMES[m], DOCS[m]);
-        ports.push(if m == 0 { p.required() } else { p });
-    }
-    ports.extend([
-        PortSpec::signal(
-            "action",
-            PortType::Action,
-            "the chosen action: space = the lower module, then its sub-action",
-        ),
-        PortSpec::out("action", PortType::Action, "the last chosen action"),
-        PortSpec::out("module", PortType::Int, "the lower module chosen last"),
-        PortSpec::out(
-            "td_error",
-            PortType::Real,
-            "e' of the higher module's last update",
-        ),
-    ]);
-    ModuleSpec {
-        type_name: "CohenHRL",
-        doc: "Cohen's hierarchical RL, two layers, one reward (paper II-C, IV-B): the higher module picks a lower module m ∈ P(x) by Boltzmann over Q_H(x, m); lower module m (its own FA and sub-action space, ports lower0, lower1, … without gaps) picks u_m; both layers learn by Peng's Q(λ) from the same reward, bootstrapping from max_m' Q_H(x', m').",
-        ports,
-        config: Cfg::keys(),
-    }
+    ModuleSpec::declare::<Port, Cfg>(
+        "CohenHRL",
+        "Cohen's hierarchical RL, two layers, one reward (paper II-C, IV-B): the higher module picks a lower module m ∈ P(x) by Boltzmann over Q_H(x, m); lower module m (its own FA and sub-action space, the m-th link of `lower`) picks u_m; both layers learn by Peng's Q(λ) from the same reward, bootstrapping from max_m' Q_H(x', m').",
+    )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let cfg: Cfg = args.config.deserialize()?;
+    let cfg = Cfg::from_config(args.config)?;
     cfg.check()?;
     Ok(Box::new(HrlModule {
         cfg,
@@ -271,19 +240,10 @@ impl Module for HrlModule {
     }
 
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        let higher = FaRef::fetch(ctx, HIGHER, "higher")?;
-        let mut lowers = Vec::new();
-        for m in 0..MAX_LOWERS {
-            if ctx.is_connected(LOWER0 + m) {
-                if lowers.len() != m {
-                    return Err(ModuleError::new(format!(
-                        "lower{m} is connected but lower{} is not: connect lower modules without gaps",
-                        lowers.len()
-                    )));
-                }
-                lowers.push(FaRef::fetch(ctx, LOWER0 + m, "lower")?);
-            }
-        }
+        let higher = FaRef::fetch(ctx, Port::Higher)?;
+        let lowers = (0..ctx.links(Port::Lower))
+            .map(|m| FaRef::fetch_at(ctx, Port::Lower, m))
+            .collect::<Result<Vec<_>, _>>()?;
         self.hrl = Some(
             CohenHrl::new(
                 higher,
@@ -306,14 +266,19 @@ impl Module for HrlModule {
         let hrl = self.hrl.as_mut().expect("started");
         let greedy = ctx.run_info().greedy;
         let n_eps = self.episode;
-        match slot {
-            EPISODE_START => {
-                self.episode = episode_of(ctx, EPISODE);
+        match Port::of(slot)? {
+            Port::Learner(LearnerPort::EpisodeStart) => {
+                self.episode = episode_of::<Port>(ctx);
                 hrl.begin_episode();
                 self.reward = 0.0;
             }
-            STATE => {
-                self.obs.observe(value, ctx, FEATURES, SELECTABLE)?;
+            Port::Learner(LearnerPort::State) => {
+                self.obs.observe(
+                    value,
+                    ctx,
+                    Port::from(LearnerPort::Features),
+                    Port::from(LearnerPort::Selectable),
+                )?;
                 check_len(&self.obs.x, hrl.higher.lock().feature_len())?;
                 if !greedy {
                     let alpha = self.cfg.alpha.at(n_eps);
@@ -323,28 +288,26 @@ impl Module for HrlModule {
                         if !td.is_finite() {
                             return Err(ModuleError::diverged(format!("the TD error became {td}")));
                         }
-                        ctx.publish(TD_ERROR, Value::Real(td));
+                        ctx.set(Port::TdError, td);
                     }
                 }
                 self.reward = 0.0;
                 let a = hrl
                     .act(&self.obs, self.cfg.tau.at(n_eps), greedy, &mut self.rng)
                     .clone();
-                ctx.publish(MODULE, Value::Int(a.space as i64));
-                ctx.publish(ACTION, Value::Action(a.clone()));
-                ctx.emit(ACTION_SIGNAL, Value::Action(a));
+                ctx.set(Port::Module, a.space as i64);
+                ctx.set(Port::Action, a.clone());
+                ctx.send(Port::ActionSignal, a);
             }
-            REWARD => {
-                self.reward += value
-                    .as_real()
-                    .ok_or_else(|| ModuleError::bad_value("reward", value))?;
+            Port::Learner(LearnerPort::Reward) => {
+                self.reward += expect::<f64, _>(LearnerPort::Reward, value)?;
             }
-            END_OF_EPISODE => {
+            Port::Learner(LearnerPort::EndOfEpisode) => {
                 let terminal = value.as_bool() == Some(true) && !greedy;
                 hrl.end(self.reward, terminal, self.cfg.alpha.at(n_eps));
                 self.reward = 0.0;
             }
-            _ => return Err(ModuleError::bad_value("?", value)),
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }
@@ -442,32 +405,54 @@ mod tests {
                 ("gamma", skyrs_api::ConfigValue::Real(0.5)),
             ],
         );
-        // The test context reports every port connected: a higher module over all eight
-        // lower modules, each one a single action on one feature.
-        let higher = FaRef::new(LinearFa::new(1, MAX_LOWERS, 0.0));
-        let lowers: Vec<FaRef> = (0..MAX_LOWERS)
+        // A higher module over eight lower modules, each one a single action on one feature.
+        const LOWERS: usize = 8;
+        let higher = FaRef::new(LinearFa::new(1, LOWERS, 0.0));
+        let lowers: Vec<FaRef> = (0..LOWERS)
             .map(|_| FaRef::new(LinearFa::new(1, 1, 0.0)))
             .collect();
         let (h, l) = (higher.clone(), lowers.clone());
-        let mut ctx = skyrs_api::testing::TestContext::new().on_call(move |port, arg| match port {
-            HIGHER => Ok(h.to_value()),
-            FEATURES => Ok(arg.clone()),
-            p if (LOWER0..LOWER0 + MAX_LOWERS).contains(&p) => Ok(l[p - LOWER0].to_value()),
-            _ => unreachable!(),
+        let mut ctx = skyrs_api::testing::TestContext::new().on_call_at(move |port, link, arg| {
+            match Port::from_index(port) {
+                Some(Port::Higher) => Ok(h.to_value()),
+                Some(Port::Learner(LearnerPort::Features)) => Ok(arg.clone()),
+                Some(Port::Lower) => Ok(l[link].to_value()),
+                _ => unreachable!(),
+            }
         });
+        ctx.links.insert(Port::Lower.index(), LOWERS);
         m.start(&mut ctx).unwrap();
-        ctx.inputs.insert(EPISODE, Value::Int(0));
-        m.on_signal(EPISODE_START, &Value::Int(0), &mut ctx)
-            .unwrap();
-        m.on_signal(STATE, &Value::Vector(vec![1.0]), &mut ctx)
-            .unwrap();
+        ctx.inputs
+            .insert(Port::from(LearnerPort::Episode).index(), Value::Int(0));
+        m.on_signal(
+            Port::from(LearnerPort::EpisodeStart).index(),
+            &Value::Int(0),
+            &mut ctx,
+        )
+        .unwrap();
+        m.on_signal(
+            Port::from(LearnerPort::State).index(),
+            &Value::Vector(vec![1.0]),
+            &mut ctx,
+        )
+        .unwrap();
         let chosen = ctx.take_emitted()[0].1.as_action().unwrap().space;
-        m.on_signal(REWARD, &Value::Real(1.0), &mut ctx).unwrap();
+        m.on_signal(
+            Port::from(LearnerPort::Reward).index(),
+            &Value::Real(1.0),
+            &mut ctx,
+        )
+        .unwrap();
         // α(1000) = max(0.05, 0.3·e^−2) = 0.05; α(0) = 0.3: a terminal target of 1 from Q = 0.
-        ctx.inputs.insert(EPISODE, Value::Int(1000));
-        m.on_signal(END_OF_EPISODE, &Value::Bool(true), &mut ctx)
-            .unwrap();
-        let mut expect_higher = vec![0.0; MAX_LOWERS];
+        ctx.inputs
+            .insert(Port::from(LearnerPort::Episode).index(), Value::Int(1000));
+        m.on_signal(
+            Port::from(LearnerPort::EndOfEpisode).index(),
+            &Value::Bool(true),
+            &mut ctx,
+        )
+        .unwrap();
+        let mut expect_higher = vec![0.0; LOWERS];
         expect_higher[chosen] = 0.3;
         assert_eq!(higher.lock().params(), expect_higher);
         for (i, lower) in lowers.iter().enumerate() {

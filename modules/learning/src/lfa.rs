@@ -3,12 +3,10 @@
 //! θ is laid out as (θ_1ᵀ, …, θ_|U|ᵀ).
 
 use crate::fa::{
-    ActionValue, Alternative, FaModule, FaRef, Gradient, fa_out_port, is_selectable,
-    push_alternatives, selection_probabilities,
+    ActionValue, Alternative, FaModule, FaPort, FaRef, Gradient, is_selectable, push_alternatives,
+    selection_probabilities,
 };
-use skyrs_api::{
-    Action, BuildArgs, ConfigError, ConfigKey, ConfigType, Module, ModuleRng, ModuleSpec,
-};
+use skyrs_api::{Action, BuildArgs, ConfigError, Module, ModuleConfig, ModuleRng, ModuleSpec};
 use skyrs_modules_core::select::boltzmann;
 use std::ops::Range;
 
@@ -173,31 +171,27 @@ impl ActionValue for LinearFa {
     }
 }
 
+/// LinearFA's configuration.
+#[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
+struct Cfg {
+    /// length of φ(x) (e.g. the NGnet's number of Gaussians)
+    features: i64,
+    /// number of discrete actions |U|
+    actions: i64,
+    /// initial value of every θ entry
+    #[config(default = 0.0)]
+    init: f64,
+}
+
 pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "LinearFA",
-        doc: "LFA over a discrete action set (paper III-A): Q(x,u) = θ_uᵀφ(x), θ = init (0). Greedy: argmax over the selectable actions (P(x) read as action indices); exploration: Boltzmann. Share it through `fa`.",
-        ports: vec![fa_out_port()],
-        config: vec![
-            ConfigKey::required(
-                "features",
-                ConfigType::Int,
-                "length of φ(x) (e.g. the NGnet's number of Gaussians)",
-            ),
-            ConfigKey::required("actions", ConfigType::Int, "number of discrete actions |U|"),
-            ConfigKey::real("init", 0.0, "initial value of every θ entry"),
-        ],
-    }
+    ModuleSpec::declare::<FaPort, Cfg>(
+        "LinearFA",
+        "LFA over a discrete action set (paper III-A): Q(x,u) = θ_uᵀφ(x), θ = init (0). Greedy: argmax over the selectable actions (P(x) read as action indices); exploration: Boltzmann. Share it through `fa`.",
+    )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    #[derive(serde::Deserialize)]
-    struct Cfg {
-        features: i64,
-        actions: i64,
-        init: f64,
-    }
-    let cfg: Cfg = args.config.deserialize()?;
+    let cfg = Cfg::from_config(args.config)?;
     if cfg.features < 1 {
         return Err(ConfigError::at("features", "must be at least 1"));
     }

@@ -8,8 +8,8 @@
 
 use rand::Rng;
 use skyrs_api::{
-    Action, BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleRng, ModuleSpec,
-    PortSpec, PortType, RngState, Value, rng_from_seed,
+    Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleRng,
+    ModuleSpec, PortContext, Ports, RngState, Value, expect, rng_from_seed,
 };
 
 pub const X_MIN: f64 = -1.2;
@@ -52,58 +52,52 @@ impl MountainCar {
     }
 }
 
-const EPISODE_START: usize = 0;
-const ACTION: usize = 1;
-const STATE_SIGNAL: usize = 2;
-const REWARD_SIGNAL: usize = 3;
-const END_OF_EPISODE: usize = 4;
-const STATE: usize = 5;
-const REPORT: usize = 6;
+/// MountainCarTask's ports.
+#[derive(Ports)]
+enum Port {
+    /// put the car at a random start and emit the first state
+    #[port(slot, Int, required)]
+    EpisodeStart,
+    /// apply a force for one step
+    #[port(slot, Action, required)]
+    Action,
+    /// (x, v): a decision is needed
+    #[port(signal, Vector, name = "state")]
+    StateSignal,
+    /// reward of the last step (−1)
+    #[port(signal, Real)]
+    Reward,
+    /// true: goal reached (terminal); false: cut off at max_steps
+    #[port(signal, Bool)]
+    EndOfEpisode,
+    /// the current (x, v)
+    #[port(out, Vector)]
+    State,
+    /// steps and goal (1/0) of the current episode
+    #[port(out, Record)]
+    Report,
+}
+
+/// MountainCarTask's configuration.
+#[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
+struct Cfg {
+    /// steps after which an episode is cut off
+    #[config(default = 1000)]
+    max_steps: i64,
+    /// start at x ∈ U[−0.6, −0.4) (false: x = −0.5)
+    #[config(default = true)]
+    random_start: bool,
+}
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "MountainCarTask",
-        doc: "Mountain car (Sutton & Barto): state (x, v); actions: discrete index 0/1/2 = force −1/0/+1, or a continuous force in params[0] (clipped to [−1, 1]). Reward −1 per step; x ≥ 0.5 is terminal; cut off after max_steps. After each action: reward, then state (unless terminal), then end_of_episode if it ended.",
-        ports: vec![
-            PortSpec::slot(
-                "episode_start",
-                PortType::Int,
-                "put the car at a random start and emit the first state",
-            )
-            .required(),
-            PortSpec::slot("action", PortType::Action, "apply a force for one step").required(),
-            PortSpec::signal("state", PortType::Vector, "(x, v): a decision is needed"),
-            PortSpec::signal("reward", PortType::Real, "reward of the last step (−1)"),
-            PortSpec::signal(
-                "end_of_episode",
-                PortType::Bool,
-                "true: goal reached (terminal); false: cut off at max_steps",
-            ),
-            PortSpec::out("state", PortType::Vector, "the current (x, v)"),
-            PortSpec::out(
-                "report",
-                PortType::Record,
-                "steps and goal (1/0) of the current episode",
-            ),
-        ],
-        config: vec![
-            ConfigKey::int("max_steps", 1000, "steps after which an episode is cut off"),
-            ConfigKey::bool(
-                "random_start",
-                true,
-                "start at x ∈ U[−0.6, −0.4) (false: x = −0.5)",
-            ),
-        ],
-    }
+    ModuleSpec::declare::<Port, Cfg>(
+        "MountainCarTask",
+        "Mountain car (Sutton & Barto): state (x, v); actions: discrete index 0/1/2 = force −1/0/+1, or a continuous force in params[0] (clipped to [−1, 1]). Reward −1 per step; x ≥ 0.5 is terminal; cut off after max_steps. After each action: reward, then state (unless terminal), then end_of_episode if it ended.",
+    )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    #[derive(serde::Deserialize)]
-    struct Cfg {
-        max_steps: i64,
-        random_start: bool,
-    }
-    let cfg: Cfg = args.config.deserialize()?;
+    let cfg = Cfg::from_config(args.config)?;
     if cfg.max_steps < 1 {
         return Err(ConfigError::at("max_steps", "must be at least 1"));
     }
@@ -130,13 +124,13 @@ pub struct MountainCarTask {
 
 impl MountainCarTask {
     fn publish(&self, ctx: &mut dyn Context) {
-        ctx.publish(STATE, Value::Vector(vec![self.car.x, self.car.v]));
-        ctx.publish(
-            REPORT,
-            Value::Record(vec![
-                ("steps".into(), self.steps as f64),
-                ("goal".into(), f64::from(u8::from(self.goal))),
-            ]),
+        ctx.set(Port::State, vec![self.car.x, self.car.v]);
+        ctx.set(
+            Port::Report,
+            vec![
+                ("steps".to_string(), self.steps as f64),
+                ("goal".to_string(), f64::from(u8::from(self.goal))),
+            ],
         );
     }
 }
@@ -153,8 +147,8 @@ impl Module for MountainCarTask {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            EPISODE_START => {
+        match Port::of(slot)? {
+            Port::EpisodeStart => {
                 self.car = if self.random_start {
                     MountainCar::start(&mut self.rng)
                 } else {
@@ -164,16 +158,14 @@ impl Module for MountainCarTask {
                 self.goal = false;
                 self.running = true;
                 self.publish(ctx);
-                ctx.emit(STATE_SIGNAL, Value::Vector(vec![self.car.x, self.car.v]));
+                ctx.send(Port::StateSignal, vec![self.car.x, self.car.v]);
             }
-            ACTION => {
+            Port::Action => {
                 // An action answering the cut-off state arrives after the end: ignored.
                 if !self.running {
                     return Ok(());
                 }
-                let a = value
-                    .as_action()
-                    .ok_or_else(|| ModuleError::bad_value("action", value))?;
+                let a: &Action = expect(Port::Action, value)?;
                 let force = MountainCar::force(a);
                 if !force.is_finite() {
                     return Err(ModuleError::new(format!("force {force} is not a number")));
@@ -181,19 +173,19 @@ impl Module for MountainCarTask {
                 self.goal = self.car.step(force);
                 self.steps += 1;
                 self.publish(ctx);
-                ctx.emit(REWARD_SIGNAL, Value::Real(-1.0));
+                ctx.send(Port::Reward, -1.0);
                 if self.goal {
                     self.running = false;
-                    ctx.emit(END_OF_EPISODE, Value::Bool(true));
+                    ctx.send(Port::EndOfEpisode, true);
                 } else {
-                    ctx.emit(STATE_SIGNAL, Value::Vector(vec![self.car.x, self.car.v]));
+                    ctx.send(Port::StateSignal, vec![self.car.x, self.car.v]);
                     if self.steps >= self.max_steps {
                         self.running = false;
-                        ctx.emit(END_OF_EPISODE, Value::Bool(false));
+                        ctx.send(Port::EndOfEpisode, false);
                     }
                 }
             }
-            _ => return Err(ModuleError::bad_value("?", value)),
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }

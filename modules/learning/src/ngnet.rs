@@ -14,8 +14,8 @@
 //! `skyrs ngnet grid` call it).
 
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, ConfigType, ConfigValue, Context, Module, ModuleError,
-    ModuleSpec, PortSpec, PortType, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
+    Ports, Value, expect,
 };
 use std::fmt::Write;
 
@@ -351,80 +351,54 @@ pub fn write_grid_file(path: &std::path::Path, grid: &Grid) -> Result<(), String
     std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
-const STATE: usize = 0;
-const FEATURES_FN: usize = 1;
-const FEATURES: usize = 2;
-const FEATURES_SIGNAL: usize = 3;
-
-pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "NGnet",
-        doc: "Normalized Gaussian network (paper eq. 4): φ(x) from a grid of Gaussians given by `levels`/`min`/`max` (widths = `width_scale` × spacing, or `widths`) or by a grid `file`. Connect `features` (fn) to a learner's `features`; φ sums to 1.",
-        ports: vec![
-            PortSpec::slot(
-                "state",
-                PortType::Vector,
-                "compute φ(x), publish it on `phi` and emit `phi`",
-            ),
-            PortSpec::fn_out(
-                "features",
-                PortType::Vector,
-                PortType::Vector,
-                "φ(x) for a state x",
-            ),
-            PortSpec::out(
-                "phi",
-                PortType::Vector,
-                "φ of the last state received on `state`",
-            ),
-            PortSpec::signal(
-                "phi",
-                PortType::Vector,
-                "φ of each state received on `state`",
-            ),
-        ],
-        config: vec![
-            ConfigKey::str(
-                "file",
-                "",
-                "grid file (format in docs/modules-learning.md); if set, the grid keys are ignored",
-            ),
-            ConfigKey::new(
-                "levels",
-                ConfigType::IntList,
-                ConfigValue::List(vec![]),
-                "Gaussians per dimension, e.g. (3, 9, 5, 3)",
-            ),
-            ConfigKey::real_list("min", &[], "lower end of the grid per dimension"),
-            ConfigKey::real_list("max", &[], "upper end of the grid per dimension"),
-            ConfigKey::real_list(
-                "widths",
-                &[],
-                "standard deviation per dimension (empty: width_scale × grid spacing)",
-            ),
-            ConfigKey::real(
-                "width_scale",
-                0.5,
-                "automatic width as a fraction of the grid spacing",
-            ),
-            ConfigKey::str(
-                "write_file",
-                "",
-                "also write the grid as a grid file here (relative to the agent file)",
-            ),
-        ],
-    }
+/// NGnet's ports.
+#[derive(Ports)]
+enum Port {
+    /// compute φ(x), publish it on `phi` and emit `phi`
+    #[port(slot, Vector)]
+    State,
+    /// φ(x) for a state x
+    #[port(fn_out, Vector -> Vector)]
+    Features,
+    /// φ of the last state received on `state`
+    #[port(out, Vector)]
+    Phi,
+    /// φ of each state received on `state`
+    #[port(signal, Vector, name = "phi")]
+    PhiEvent,
 }
 
-#[derive(serde::Deserialize)]
+/// NGnet's configuration.
+#[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
 struct Cfg {
+    /// grid file (format in docs/modules-learning.md); if set, the grid keys are ignored
+    #[config(default = "")]
     file: String,
+    /// Gaussians per dimension, e.g. (3, 9, 5, 3)
+    #[config(default = vec![])]
     levels: Vec<i64>,
+    /// lower end of the grid per dimension
+    #[config(default = vec![])]
     min: Vec<f64>,
+    /// upper end of the grid per dimension
+    #[config(default = vec![])]
     max: Vec<f64>,
+    /// standard deviation per dimension (empty: width_scale × grid spacing)
+    #[config(default = vec![])]
     widths: Vec<f64>,
+    /// automatic width as a fraction of the grid spacing
+    #[config(default = 0.5)]
     width_scale: f64,
+    /// also write the grid as a grid file here (relative to the agent file)
+    #[config(default = "")]
     write_file: String,
+}
+
+pub fn spec() -> ModuleSpec {
+    ModuleSpec::declare::<Port, Cfg>(
+        "NGnet",
+        "Normalized Gaussian network (paper eq. 4): φ(x) from a grid of Gaussians given by `levels`/`min`/`max` (widths = `width_scale` × spacing, or `widths`) or by a grid `file`. Connect `features` (fn) to a learner's `features`; φ sums to 1.",
+    )
 }
 
 /// The grid a config describes (shared with other modules that embed a basis).
@@ -449,7 +423,7 @@ fn grid_from(cfg: &Cfg) -> Result<Grid, ConfigError> {
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let cfg: Cfg = args.config.deserialize()?;
+    let cfg = Cfg::from_config(args.config)?;
     let net = if cfg.file.is_empty() {
         let grid = grid_from(&cfg)?;
         if !cfg.write_file.is_empty() {
@@ -473,9 +447,7 @@ pub struct NgnetModule {
 
 impl NgnetModule {
     fn compute(&self, x: &Value) -> Result<Vec<f64>, ModuleError> {
-        let x = x
-            .as_vector()
-            .ok_or_else(|| ModuleError::bad_value("state", x))?;
+        let x: &[f64] = expect(Port::State, x)?;
         if x.len() != self.net.dim {
             return Err(ModuleError::new(format!(
                 "state has {} entries, the NGnet grid has {} dimensions",
@@ -494,11 +466,15 @@ impl Module for NgnetModule {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        debug_assert_eq!(slot, STATE);
-        let phi = self.compute(value)?;
-        ctx.publish(FEATURES, Value::Vector(phi.clone()));
-        ctx.emit(FEATURES_SIGNAL, Value::Vector(phi));
-        Ok(())
+        match Port::of(slot)? {
+            Port::State => {
+                let phi = self.compute(value)?;
+                ctx.set(Port::Phi, phi.clone());
+                ctx.send(Port::PhiEvent, phi);
+                Ok(())
+            }
+            other => Err(other.unhandled()),
+        }
     }
 
     fn call(
@@ -507,8 +483,10 @@ impl Module for NgnetModule {
         arg: &Value,
         _: &mut dyn Context,
     ) -> Result<Value, ModuleError> {
-        debug_assert_eq!(port, FEATURES_FN);
-        Ok(Value::Vector(self.compute(arg)?))
+        match Port::of(port)? {
+            Port::Features => Ok(Value::Vector(self.compute(arg)?)),
+            other => Err(other.unhandled()),
+        }
     }
 }
 

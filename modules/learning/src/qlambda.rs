@@ -18,11 +18,10 @@
 //! λ = 0 gives Q(0): the trace stays zero and (1c) is one-step Q-learning (e' ∇Q).
 //! A terminal transition uses V(x') = 0; see [`QLambda`] for the task protocol.
 
-use crate::fa::{ActionValue, Alternative, FaRef, Gradient, check_len, fa_in_port};
+use crate::fa::{ActionValue, Alternative, FaRef, Gradient, check_len};
 use skyrs_api::{
-    Action, BuildArgs, ConfigError, ConfigKey, ConfigType, ConfigValue, Context, Module,
-    ModuleError, ModuleRng, ModuleSpec, PortSpec, PortType, RngState, Schedule, Value,
-    rng_from_seed,
+    Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleRng,
+    ModuleSpec, PortContext, Ports, RngState, Schedule, Value, expect, rng_from_seed,
 };
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
@@ -166,16 +165,6 @@ impl PengQ {
     }
 }
 
-/// The `decision` signal of a learner: connect it to a `DecisionLogger` to see what the policy
-/// does. Choosing is unchanged whether it is connected or not.
-pub(crate) fn decision_port() -> PortSpec {
-    PortSpec::signal(
-        "decision",
-        PortType::Text,
-        "per decision, a JSON object: the raw state, the chosen action, its value, τ and the alternatives chosen among (value and probability of each); emitted only when connected",
-    )
-}
-
 /// The JSON object a learner's `decision` signal carries.
 pub(crate) fn decision_record(
     state: &Value,
@@ -194,9 +183,9 @@ pub(crate) fn decision_record(
     Value::Text(record.to_string())
 }
 
-/// Reads an episode number input (0 if unconnected).
-pub(crate) fn episode_of(ctx: &dyn Context, port: usize) -> u64 {
-    ctx.input(port)
+/// Reads the learner's `episode` input (0 if unconnected).
+pub(crate) fn episode_of<P: Ports + From<LearnerPort>>(ctx: &dyn Context) -> u64 {
+    ctx.get(P::from(LearnerPort::Episode))
         .and_then(Value::as_int)
         .map_or(0, |e| e.max(0) as u64)
 }
@@ -214,22 +203,20 @@ impl Observed {
         self.has_sel.then_some(&self.sel[..])
     }
 
-    /// Fills from the raw state `value`, calling function input `features` if connected and
-    /// reading input `selectable`.
-    pub fn observe(
+    /// Fills from the raw state `value` (which arrived on the learner's `state`), calling its
+    /// function input `features` if connected and reading its input `selectable`.
+    pub fn observe<P: Ports>(
         &mut self,
         value: &Value,
         ctx: &mut dyn Context,
-        features: usize,
-        selectable: usize,
+        features: P,
+        selectable: P,
     ) -> Result<(), ModuleError> {
-        let raw = value
-            .as_vector()
-            .ok_or_else(|| ModuleError::bad_value("state", value))?;
-        if ctx.is_connected(features) {
-            match ctx.call(features, value)? {
+        let raw: &[f64] = expect(LearnerPort::State, value)?;
+        if ctx.is_linked(features) {
+            match ctx.invoke(features, value)? {
                 Value::Vector(phi) => self.x = phi,
-                other => return Err(ModuleError::bad_value("features", &other)),
+                other => return Err(features.bad_value(&other)),
             }
         } else {
             self.x.clear();
@@ -237,7 +224,7 @@ impl Observed {
         }
         self.sel.clear();
         self.has_sel = false;
-        if let Some(s) = ctx.input(selectable).and_then(Value::as_int_list) {
+        if let Some(s) = ctx.get(selectable).and_then(Value::as_int_list) {
             self.sel.extend_from_slice(s);
             self.has_sel = true;
         }
@@ -245,89 +232,84 @@ impl Observed {
     }
 }
 
-const EPISODE_START: usize = 0;
-const STATE: usize = 1;
-const REWARD: usize = 2;
-const END_OF_EPISODE: usize = 3;
-const EPISODE: usize = 4;
-const SELECTABLE: usize = 5;
-const FEATURES: usize = 6;
-const FA: usize = 7;
-const ACTION_SIGNAL: usize = 8;
-const ACTION: usize = 9;
-const TD_ERROR: usize = 10;
-const DECISION: usize = 11;
+/// The ports every Peng's Q(λ)-style learner has (`QLambda`, `FittedQ`, `CohenHRL`): the task
+/// side of the decision loop and the basis.
+#[derive(Ports)]
+pub(crate) enum LearnerPort {
+    /// clear traces and the pending transition
+    #[port(slot, Int, required)]
+    EpisodeStart,
+    /// a decision is needed: learn from the pending transition (bootstrapping from this state), then choose and emit the next action
+    #[port(slot, Vector, required)]
+    State,
+    /// reward of the last action (several are summed)
+    #[port(slot, Real, required)]
+    Reward,
+    /// true: terminal, learn the pending transition with V(x') = 0; false (cut off): drop it
+    #[port(slot, Bool, required)]
+    EndOfEpisode,
+    /// episode number N_eps for the schedules (default 0)
+    #[port(input, Int)]
+    Episode,
+    /// P(x): selectable sub-spaces (structured FA) or actions (discrete FA) of the current state; unconnected: all
+    #[port(input, IntList)]
+    Selectable,
+    /// maps the task's state to the FA's features (e.g. NGnet.features); unconnected: the state is the feature vector
+    #[port(fn_in, Vector -> Vector)]
+    Features,
+}
 
-pub(crate) fn learner_ports() -> Vec<PortSpec> {
-    vec![
-        PortSpec::slot("episode_start", PortType::Int, "clear traces and the pending transition").required(),
-        PortSpec::slot("state", PortType::Vector, "a decision is needed: learn from the pending transition (bootstrapping from this state), then choose and emit the next action").required(),
-        PortSpec::slot("reward", PortType::Real, "reward of the last action (several are summed)").required(),
-        PortSpec::slot("end_of_episode", PortType::Bool, "true: terminal, learn the pending transition with V(x') = 0; false (cut off): drop it").required(),
-        PortSpec::input("episode", PortType::Int, "episode number N_eps for the schedules (default 0)"),
-        PortSpec::input("selectable", PortType::IntList, "P(x): selectable sub-spaces (structured FA) or actions (discrete FA) of the current state; unconnected: all"),
-        PortSpec::fn_in("features", PortType::Vector, PortType::Vector, "maps the task's state to the FA's features (e.g. NGnet.features); unconnected: the state is the feature vector"),
-    ]
+/// QLambda's ports.
+#[derive(Ports)]
+enum Port {
+    #[port(flatten)]
+    Learner(LearnerPort),
+    /// the function approximator to learn (an FA module's `fa`)
+    #[port(fn_in, Unit -> FaRef::port_type(), required)]
+    Fa,
+    /// the chosen action
+    #[port(signal, Action, name = "action")]
+    ActionSignal,
+    /// the last chosen action
+    #[port(out, Action)]
+    Action,
+    /// e' of the last update (eq. 1b)
+    #[port(out, Real)]
+    TdError,
+    /// per decision, a JSON object: the raw state, the chosen action, its value, τ and the alternatives chosen among (value and probability of each); emitted only when connected
+    #[port(signal, Text)]
+    Decision,
 }
 
 pub fn spec() -> ModuleSpec {
-    let mut ports = learner_ports();
-    ports.extend([
-        fa_in_port(
-            "fa",
-            "the function approximator to learn (an FA module's `fa`)",
-        )
-        .required(),
-        PortSpec::signal("action", PortType::Action, "the chosen action"),
-        PortSpec::out("action", PortType::Action, "the last chosen action"),
-        PortSpec::out("td_error", PortType::Real, "e' of the last update (eq. 1b)"),
-        decision_port(),
-    ]);
-    ModuleSpec {
-        type_name: "QLambda",
-        doc: "Peng's Q(λ) (paper eqs. 1a–1d) on any FA module (LinearFA, WireFitting, StructuredFA): replacing or accumulating traces, λ = 0 gives Q(0); exploration by the FA's own selection at temperature τ. α and τ follow schedules over `episode`.",
-        ports,
-        config: Cfg::keys(),
-    }
+    ModuleSpec::declare::<Port, Cfg>(
+        "QLambda",
+        "Peng's Q(λ) (paper eqs. 1a–1d) on any FA module (LinearFA, WireFitting, StructuredFA): replacing or accumulating traces, λ = 0 gives Q(0); exploration by the FA's own selection at temperature τ. α and τ follow schedules over `episode`.",
+    )
 }
 
-#[derive(serde::Deserialize)]
+/// The configuration of a Peng's Q(λ) learner, declared once for `QLambda` and both layers of
+/// `CohenHRL`.
+#[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
 pub(crate) struct Cfg {
+    /// discount factor γ
+    #[config(default = 0.95)]
     pub gamma: f64,
+    /// trace decay λ (0: Q(0))
+    #[config(default = 0.9)]
     pub lambda: f64,
+    /// step size α = max(min, init·exp(−decay·N_eps))
+    #[config(ty = Block, default = Schedule::decaying(0.3, 0.002, 0.05).to_config())]
     pub alpha: Schedule,
+    /// temperature τ = max(min, init·exp(−decay·N_eps))
+    #[config(ty = Block, default = Schedule::decaying(1.0, 0.002, 0.0).to_config())]
     pub tau: Schedule,
+    /// eligibility trace: "replacing" (elementwise sign(∇)·max(|Tr|, |∇|)) or "accumulating"
+    #[config(ty = Str, default = "replacing")]
     pub trace: TraceKind,
 }
 
 impl Cfg {
-    /// The config keys of `Cfg`, declared once for every Peng's Q(λ) learner (`QLambda`, and
-    /// both layers of `CohenHRL`).
-    pub fn keys() -> Vec<ConfigKey> {
-        vec![
-            ConfigKey::real("gamma", 0.95, "discount factor γ"),
-            ConfigKey::real("lambda", 0.9, "trace decay λ (0: Q(0))"),
-            ConfigKey::new(
-                "alpha",
-                ConfigType::Block,
-                Schedule::decaying(0.3, 0.002, 0.05).to_config(),
-                "step size α = max(min, init·exp(−decay·N_eps))",
-            ),
-            ConfigKey::new(
-                "tau",
-                ConfigType::Block,
-                Schedule::decaying(1.0, 0.002, 0.0).to_config(),
-                "temperature τ = max(min, init·exp(−decay·N_eps))",
-            ),
-            ConfigKey::new(
-                "trace",
-                ConfigType::Str,
-                ConfigValue::Str("replacing".into()),
-                "eligibility trace: \"replacing\" (elementwise sign(∇)·max(|Tr|, |∇|)) or \"accumulating\"",
-            ),
-        ]
-    }
-
     pub fn check(&self) -> Result<(), ConfigError> {
         if !(0.0..=1.0).contains(&self.gamma) {
             return Err(ConfigError::at("gamma", "must be in [0, 1]"));
@@ -340,7 +322,7 @@ impl Cfg {
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let cfg: Cfg = args.config.deserialize()?;
+    let cfg = Cfg::from_config(args.config)?;
     cfg.check()?;
     Ok(Box::new(QLambda {
         peng: PengQ::new(0, cfg.gamma, cfg.lambda, cfg.trace),
@@ -413,14 +395,14 @@ impl QLambda {
                 td.e_prime
             )));
         }
-        ctx.publish(TD_ERROR, Value::Real(td.e_prime));
+        ctx.set(Port::TdError, td.e_prime);
         Ok(())
     }
 }
 
 impl Module for QLambda {
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        let fa = FaRef::fetch(ctx, FA, "fa")?;
+        let fa = FaRef::fetch(ctx, Port::Fa)?;
         let n = fa.lock().num_params();
         self.peng = PengQ::new(n, self.peng.gamma, self.peng.lambda, self.peng.trace_kind);
         self.fa = Some(fa);
@@ -433,22 +415,27 @@ impl Module for QLambda {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            EPISODE_START => {
-                self.episode = episode_of(ctx, EPISODE);
+        match Port::of(slot)? {
+            Port::Learner(LearnerPort::EpisodeStart) => {
+                self.episode = episode_of::<Port>(ctx);
                 self.peng.clear_traces();
                 self.pending = false;
                 self.reward = 0.0;
             }
-            STATE => {
-                self.next.observe(value, ctx, FEATURES, SELECTABLE)?;
+            Port::Learner(LearnerPort::State) => {
+                self.next.observe(
+                    value,
+                    ctx,
+                    Port::from(LearnerPort::Features),
+                    Port::from(LearnerPort::Selectable),
+                )?;
                 let features = self.fa.as_ref().expect("started").lock().feature_len();
                 check_len(&self.next.x, features)?;
                 self.learn(false, ctx)?;
                 std::mem::swap(&mut self.last, &mut self.next);
                 let handle = self.fa.as_ref().expect("started");
                 let mut fa = handle.lock();
-                let explain = ctx.is_connected(DECISION);
+                let explain = ctx.is_linked(Port::Decision);
                 let greedy = ctx.run_info().greedy;
                 let tau = (!greedy).then(|| self.tau.at(self.episode));
                 let q = match tau {
@@ -472,28 +459,26 @@ impl Module for QLambda {
                 drop(fa);
                 self.pending = true;
                 self.reward = 0.0;
-                ctx.publish(ACTION, Value::Action(self.action.clone()));
-                ctx.emit(ACTION_SIGNAL, Value::Action(self.action.clone()));
+                ctx.set(Port::Action, self.action.clone());
+                ctx.send(Port::ActionSignal, self.action.clone());
                 if explain {
                     if greedy {
                         self.alternatives.clear();
                     }
                     let record = decision_record(value, &self.action, q, tau, &self.alternatives);
-                    ctx.emit(DECISION, record);
+                    ctx.send(Port::Decision, record);
                 }
             }
-            REWARD => {
-                self.reward += value
-                    .as_real()
-                    .ok_or_else(|| ModuleError::bad_value("reward", value))?;
+            Port::Learner(LearnerPort::Reward) => {
+                self.reward += expect::<f64, _>(LearnerPort::Reward, value)?;
             }
-            END_OF_EPISODE => {
+            Port::Learner(LearnerPort::EndOfEpisode) => {
                 if value.as_bool() == Some(true) {
                     self.learn(true, ctx)?;
                 }
                 self.pending = false;
             }
-            _ => return Err(ModuleError::bad_value("?", value)),
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }
@@ -519,6 +504,13 @@ impl Module for QLambda {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use skyrs_api::ConfigValue;
+
+    /// The index of learner port `p` in QLambda's ports.
+    fn learner(p: LearnerPort) -> usize {
+        Port::from(p).index()
+    }
     use crate::lfa::LinearFa;
 
     /// One update on a 3-state chain 0 → 1 → 2 with two actions and overlapping features
@@ -673,11 +665,14 @@ mod tests {
             ],
         );
         let handle = fa.clone();
-        let mut ctx = skyrs_api::testing::TestContext::new().on_call(move |port, arg| match port {
-            FA => Ok(handle.to_value()),
-            FEATURES => Ok(arg.clone()),
-            _ => unreachable!(),
-        });
+        let mut ctx =
+            skyrs_api::testing::TestContext::new().on_call(
+                move |port, arg| match Port::from_index(port) {
+                    Some(Port::Fa) => Ok(handle.to_value()),
+                    Some(Port::Learner(LearnerPort::Features)) => Ok(arg.clone()),
+                    _ => unreachable!(),
+                },
+            );
         ctx.info.greedy = greedy;
         m.start(&mut ctx).unwrap();
         (m, ctx)
@@ -688,16 +683,31 @@ mod tests {
         let fa = FaRef::new(LinearFa::new(2, 1, 0.0));
         let (mut m, mut ctx) = module_with(fa.clone(), false);
         let theta = |fa: &FaRef| fa.lock().params();
-        m.on_signal(EPISODE_START, &Value::Int(0), &mut ctx)
+        m.on_signal(learner(LearnerPort::EpisodeStart), &Value::Int(0), &mut ctx)
             .unwrap();
-        m.on_signal(STATE, &Value::Vector(vec![1.0, 0.0]), &mut ctx)
-            .unwrap();
+        m.on_signal(
+            learner(LearnerPort::State),
+            &Value::Vector(vec![1.0, 0.0]),
+            &mut ctx,
+        )
+        .unwrap();
         let emitted = ctx.take_emitted();
         let on = |port: usize| emitted.iter().filter(move |(p, _)| *p == port);
-        assert_eq!(on(ACTION_SIGNAL).count(), 1, "one action per state");
+        assert_eq!(
+            on(Port::ActionSignal.index()).count(),
+            1,
+            "one action per state"
+        );
         // The decision record: the FA's one action, valued 0, drawn for sure.
-        let record: serde_json::Value =
-            serde_json::from_str(on(DECISION).next().unwrap().1.as_text().unwrap()).unwrap();
+        let record: serde_json::Value = serde_json::from_str(
+            on(Port::Decision.index())
+                .next()
+                .unwrap()
+                .1
+                .as_text()
+                .unwrap(),
+        )
+        .unwrap();
         assert_eq!(record["state"], serde_json::json!([1.0, 0.0]));
         assert_eq!(record["tau"], serde_json::json!(1.0));
         let probs: Vec<f64> = record["alternatives"]
@@ -708,29 +718,52 @@ mod tests {
             .collect();
         assert_eq!(probs, vec![1.0]);
         assert_eq!(record["value"], serde_json::json!(0.0));
-        m.on_signal(REWARD, &Value::Real(1.0), &mut ctx).unwrap();
-        // x' = (0, 1): target 1 + 0.5·0 = 1, α = 0.3 ⇒ θ_0 = 0.3
-        m.on_signal(STATE, &Value::Vector(vec![0.0, 1.0]), &mut ctx)
+        m.on_signal(learner(LearnerPort::Reward), &Value::Real(1.0), &mut ctx)
             .unwrap();
+        // x' = (0, 1): target 1 + 0.5·0 = 1, α = 0.3 ⇒ θ_0 = 0.3
+        m.on_signal(
+            learner(LearnerPort::State),
+            &Value::Vector(vec![0.0, 1.0]),
+            &mut ctx,
+        )
+        .unwrap();
         assert_eq!(theta(&fa), vec![0.3, 0.0]);
         // terminal: V(x') = 0, reward 2 ⇒ θ_1 += 0.3·2
-        m.on_signal(REWARD, &Value::Real(2.0), &mut ctx).unwrap();
-        m.on_signal(END_OF_EPISODE, &Value::Bool(true), &mut ctx)
+        m.on_signal(learner(LearnerPort::Reward), &Value::Real(2.0), &mut ctx)
             .unwrap();
+        m.on_signal(
+            learner(LearnerPort::EndOfEpisode),
+            &Value::Bool(true),
+            &mut ctx,
+        )
+        .unwrap();
         assert_eq!(theta(&fa), vec![0.3, 0.6]);
         // cut off: the state before it was learned from; the end itself changes nothing
-        m.on_signal(EPISODE_START, &Value::Int(1), &mut ctx)
+        m.on_signal(learner(LearnerPort::EpisodeStart), &Value::Int(1), &mut ctx)
             .unwrap();
-        m.on_signal(STATE, &Value::Vector(vec![1.0, 0.0]), &mut ctx)
+        m.on_signal(
+            learner(LearnerPort::State),
+            &Value::Vector(vec![1.0, 0.0]),
+            &mut ctx,
+        )
+        .unwrap();
+        m.on_signal(learner(LearnerPort::Reward), &Value::Real(0.0), &mut ctx)
             .unwrap();
-        m.on_signal(REWARD, &Value::Real(0.0), &mut ctx).unwrap();
-        m.on_signal(STATE, &Value::Vector(vec![0.0, 1.0]), &mut ctx)
-            .unwrap();
+        m.on_signal(
+            learner(LearnerPort::State),
+            &Value::Vector(vec![0.0, 1.0]),
+            &mut ctx,
+        )
+        .unwrap();
         let before = theta(&fa);
         // target 0 + 0.5·0.6 = 0.3 = Q(x, u): no change
         assert!((before[0] - 0.3).abs() < 1e-15);
-        m.on_signal(END_OF_EPISODE, &Value::Bool(false), &mut ctx)
-            .unwrap();
+        m.on_signal(
+            learner(LearnerPort::EndOfEpisode),
+            &Value::Bool(false),
+            &mut ctx,
+        )
+        .unwrap();
         assert_eq!(theta(&fa), before);
     }
 
@@ -740,16 +773,27 @@ mod tests {
     fn the_schedules_follow_the_episode_that_started() {
         let fa = FaRef::new(LinearFa::new(1, 1, 0.0));
         let (mut m, mut ctx) = module_with(fa.clone(), false);
-        ctx.inputs.insert(EPISODE, Value::Int(0));
-        m.on_signal(EPISODE_START, &Value::Int(0), &mut ctx)
+        ctx.inputs
+            .insert(learner(LearnerPort::Episode), Value::Int(0));
+        m.on_signal(learner(LearnerPort::EpisodeStart), &Value::Int(0), &mut ctx)
             .unwrap();
-        m.on_signal(STATE, &Value::Vector(vec![1.0]), &mut ctx)
+        m.on_signal(
+            learner(LearnerPort::State),
+            &Value::Vector(vec![1.0]),
+            &mut ctx,
+        )
+        .unwrap();
+        m.on_signal(learner(LearnerPort::Reward), &Value::Real(1.0), &mut ctx)
             .unwrap();
-        m.on_signal(REWARD, &Value::Real(1.0), &mut ctx).unwrap();
         // α(1000) = max(0.05, 0.3·e^−2) = 0.05; α(0) = 0.3
-        ctx.inputs.insert(EPISODE, Value::Int(1000));
-        m.on_signal(END_OF_EPISODE, &Value::Bool(true), &mut ctx)
-            .unwrap();
+        ctx.inputs
+            .insert(learner(LearnerPort::Episode), Value::Int(1000));
+        m.on_signal(
+            learner(LearnerPort::EndOfEpisode),
+            &Value::Bool(true),
+            &mut ctx,
+        )
+        .unwrap();
         assert_eq!(fa.lock().params(), vec![0.3]);
     }
 
@@ -758,16 +802,28 @@ mod tests {
         let fa = FaRef::new(LinearFa::new(1, 2, 0.0));
         fa.lock().set_params(&[0.0, 1.0]).unwrap();
         let (mut m, mut ctx) = module_with(fa.clone(), true);
-        m.on_signal(EPISODE_START, &Value::Int(0), &mut ctx)
+        m.on_signal(learner(LearnerPort::EpisodeStart), &Value::Int(0), &mut ctx)
             .unwrap();
-        m.on_signal(STATE, &Value::Vector(vec![1.0]), &mut ctx)
+        m.on_signal(
+            learner(LearnerPort::State),
+            &Value::Vector(vec![1.0]),
+            &mut ctx,
+        )
+        .unwrap();
+        m.on_signal(learner(LearnerPort::Reward), &Value::Real(5.0), &mut ctx)
             .unwrap();
-        m.on_signal(REWARD, &Value::Real(5.0), &mut ctx).unwrap();
-        m.on_signal(END_OF_EPISODE, &Value::Bool(true), &mut ctx)
-            .unwrap();
+        m.on_signal(
+            learner(LearnerPort::EndOfEpisode),
+            &Value::Bool(true),
+            &mut ctx,
+        )
+        .unwrap();
         assert_eq!(fa.lock().params(), vec![0.0, 1.0]);
         let emitted = ctx.take_emitted();
-        let (_, action) = emitted.iter().find(|(p, _)| *p == ACTION_SIGNAL).unwrap();
+        let (_, action) = emitted
+            .iter()
+            .find(|(p, _)| *p == Port::ActionSignal.index())
+            .unwrap();
         assert_eq!(action.as_action().unwrap().index, 1);
     }
 

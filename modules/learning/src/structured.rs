@@ -12,12 +12,11 @@
 //! action's `space` is p.
 
 use crate::fa::{
-    ActionValue, Alternative, FaRef, Gradient, fa_in_port, fa_out_port, is_selectable,
-    selection_probabilities,
+    ActionValue, Alternative, FaRef, Gradient, is_selectable, selection_probabilities,
 };
 use skyrs_api::{
-    Action, BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleRng, ModuleSpec,
-    Value,
+    Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleRng,
+    ModuleSpec, PortContext, Ports, Value,
 };
 use skyrs_modules_core::select::boltzmann;
 use std::ops::Range;
@@ -252,47 +251,34 @@ impl ActionValue for StructuredFa {
 }
 
 /// How many sub-spaces the module can take (ports `sub0` …).
-pub const MAX_SUBS: usize = 8;
-const FA: usize = 0;
-const SUB0: usize = 1;
+/// StructuredFA's ports.
+#[derive(Ports)]
+enum Port {
+    /// handle to this function approximator (connect to a learner's `fa`)
+    #[port(fn_out, Unit -> FaRef::port_type())]
+    Fa,
+    /// the sub-FAs, one link each, in connection order: link p serves sub-action space p (connect each sub-FA's `fa`)
+    #[port(fn_in, Unit -> FaRef::port_type(), required, many)]
+    Sub,
+}
+
+/// StructuredFA's configuration.
+#[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
+struct Cfg {
+    /// w_p of eq. 10 per sub-space (empty: |U_p| for discrete sub-FAs, the number of wires for wire-fitting)
+    #[config(default = vec![])]
+    weights: Vec<f64>,
+}
 
 pub fn spec() -> ModuleSpec {
-    const SUB_DOCS: [&str; MAX_SUBS] = [
-        "sub-FA of sub-action space 0 (connect its `fa`)",
-        "sub-FA of sub-action space 1",
-        "sub-FA of sub-action space 2",
-        "sub-FA of sub-action space 3",
-        "sub-FA of sub-action space 4",
-        "sub-FA of sub-action space 5",
-        "sub-FA of sub-action space 6",
-        "sub-FA of sub-action space 7",
-    ];
-    const NAMES: [&str; MAX_SUBS] = [
-        "sub0", "sub1", "sub2", "sub3", "sub4", "sub5", "sub6", "sub7",
-    ];
-    let mut ports = vec![fa_out_port()];
-    for p in 0..MAX_SUBS {
-        let port = fa_in_port(NAMES[p], SUB_DOCS[p]);
-        ports.push(if p == 0 { port.required() } else { port });
-    }
-    ModuleSpec {
-        type_name: "StructuredFA",
-        doc: "Structured FA (paper eqs. 7–10) over sub-action spaces U_p, p = 0.. (ports sub0, sub1, … connected without gaps): Q(x,(p,u_p)) = Q_p(x,u_p); greedy by (9) over P(x) (the learner's `selectable`); two-stage exploration: each sub-FA proposes, then the weighted Boltzmann (10). Actions carry `space` = p.",
-        ports,
-        config: vec![ConfigKey::real_list(
-            "weights",
-            &[],
-            "w_p of eq. 10 per sub-space (empty: |U_p| for discrete sub-FAs, the number of wires for wire-fitting)",
-        )],
-    }
+    ModuleSpec::declare::<Port, Cfg>(
+        "StructuredFA",
+        "Structured FA (paper eqs. 7–10) over sub-action spaces U_p, p = 0.. (the links of `sub`, in connection order): Q(x,(p,u_p)) = Q_p(x,u_p); greedy by (9) over P(x) (the learner's `selectable`); two-stage exploration: each sub-FA proposes, then the weighted Boltzmann (10). Actions carry `space` = p.",
+    )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    #[derive(serde::Deserialize)]
-    struct Cfg {
-        weights: Vec<f64>,
-    }
-    let cfg: Cfg = args.config.deserialize()?;
+    let cfg = Cfg::from_config(args.config)?;
     Ok(Box::new(StructuredModule {
         weights: (!cfg.weights.is_empty()).then_some(cfg.weights),
         handle: None,
@@ -306,31 +292,23 @@ pub struct StructuredModule {
 
 impl Module for StructuredModule {
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        let mut subs = Vec::new();
-        let mut gap = None;
-        for p in 0..MAX_SUBS {
-            if ctx.is_connected(SUB0 + p) {
-                if let Some(g) = gap {
-                    return Err(ModuleError::new(format!(
-                        "sub{p} is connected but sub{g} is not: connect sub-spaces without gaps"
-                    )));
-                }
-                subs.push(FaRef::fetch(ctx, SUB0 + p, "sub")?);
-            } else if gap.is_none() {
-                gap = Some(p);
-            }
-        }
+        let subs = (0..ctx.links(Port::Sub))
+            .map(|p| FaRef::fetch_at(ctx, Port::Sub, p))
+            .collect::<Result<Vec<_>, _>>()?;
         let fa = StructuredFa::new(subs, self.weights.take()).map_err(ModuleError::new)?;
         self.handle = Some(FaRef::new(fa));
         Ok(())
     }
 
     fn call(&mut self, port: usize, _: &Value, _: &mut dyn Context) -> Result<Value, ModuleError> {
-        debug_assert_eq!(port, FA);
-        self.handle
-            .as_ref()
-            .map(FaRef::to_value)
-            .ok_or_else(|| ModuleError::new("the structured FA is called before it started"))
+        match Port::of(port)? {
+            Port::Fa => {
+                self.handle.as_ref().map(FaRef::to_value).ok_or_else(|| {
+                    ModuleError::new("the structured FA is called before it started")
+                })
+            }
+            other => Err(other.unhandled()),
+        }
     }
 }
 

@@ -15,8 +15,8 @@
 //! cycles of lift, +0.5, +0.5, down: 8 actions, return 1 − 0.8 = 0.2 (see [`optimal_return`]).
 
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleSpec, PortSpec,
-    PortType, Value,
+    Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec,
+    PortContext, Ports, Value, expect,
 };
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -90,75 +90,64 @@ pub fn optimal_return(t: &LiftStep) -> (usize, f64) {
     best
 }
 
-const EPISODE_START: usize = 0;
-const ACTION: usize = 1;
-const STATE_SIGNAL: usize = 2;
-const REWARD_SIGNAL: usize = 3;
-const END_OF_EPISODE: usize = 4;
-const STATE: usize = 5;
-const SELECTABLE: usize = 6;
-const REPORT: usize = 7;
+/// LiftStepTask's ports.
+#[derive(Ports)]
+enum Port {
+    /// reset (mode 0, f = d = 0) and emit the first state
+    #[port(slot, Int, required)]
+    EpisodeStart,
+    /// act: space 0/1 discrete, space 2 with params[0] = Δ
+    #[port(slot, Action, required)]
+    Action,
+    /// (mode, f, d): a decision is needed
+    #[port(signal, Vector, name = "state")]
+    StateSignal,
+    /// reward of the last action
+    #[port(signal, Real)]
+    Reward,
+    /// true: goal (terminal); false: cut off
+    #[port(signal, Bool)]
+    EndOfEpisode,
+    /// the current state
+    #[port(out, Vector)]
+    State,
+    /// P(x): the selectable sub-spaces of the current state
+    #[port(out, IntList)]
+    Selectable,
+    /// steps, distance and goal (1/0) of the episode
+    #[port(out, Record)]
+    Report,
+}
+
+/// LiftStepTask's configuration.
+#[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
+struct Cfg {
+    /// largest swing move |Δ|
+    #[config(default = 0.5)]
+    max_move: f64,
+    /// distance that ends the episode
+    #[config(default = 2.0)]
+    goal_distance: f64,
+    /// cost of every action
+    #[config(default = 0.1)]
+    step_cost: f64,
+    /// reward on reaching the goal
+    #[config(default = 1.0)]
+    goal_reward: f64,
+    /// actions after which an episode is cut off
+    #[config(default = 50)]
+    max_steps: i64,
+}
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "LiftStepTask",
-        doc: "Toy task for the structured FA: state (mode, f, d); mode 0 (foot down): P = {0} with sub-space 0 = {lift, wait}; mode 1 (lifted): P = {1, 2} with sub-space 1 = {put down (d += f)} and sub-space 2 = continuous swing Δ ∈ [−max_move, max_move]. Each action costs step_cost; d ≥ goal_distance on put-down gives goal_reward and ends. Defaults: optimum 8 actions, return 0.2.",
-        ports: vec![
-            PortSpec::slot(
-                "episode_start",
-                PortType::Int,
-                "reset (mode 0, f = d = 0) and emit the first state",
-            )
-            .required(),
-            PortSpec::slot(
-                "action",
-                PortType::Action,
-                "act: space 0/1 discrete, space 2 with params[0] = Δ",
-            )
-            .required(),
-            PortSpec::signal(
-                "state",
-                PortType::Vector,
-                "(mode, f, d): a decision is needed",
-            ),
-            PortSpec::signal("reward", PortType::Real, "reward of the last action"),
-            PortSpec::signal(
-                "end_of_episode",
-                PortType::Bool,
-                "true: goal (terminal); false: cut off",
-            ),
-            PortSpec::out("state", PortType::Vector, "the current state"),
-            PortSpec::out(
-                "selectable",
-                PortType::IntList,
-                "P(x): the selectable sub-spaces of the current state",
-            ),
-            PortSpec::out(
-                "report",
-                PortType::Record,
-                "steps, distance and goal (1/0) of the episode",
-            ),
-        ],
-        config: vec![
-            ConfigKey::real("max_move", 0.5, "largest swing move |Δ|"),
-            ConfigKey::real("goal_distance", 2.0, "distance that ends the episode"),
-            ConfigKey::real("step_cost", 0.1, "cost of every action"),
-            ConfigKey::real("goal_reward", 1.0, "reward on reaching the goal"),
-            ConfigKey::int("max_steps", 50, "actions after which an episode is cut off"),
-        ],
-    }
+    ModuleSpec::declare::<Port, Cfg>(
+        "LiftStepTask",
+        "Toy task for the structured FA: state (mode, f, d); mode 0 (foot down): P = {0} with sub-space 0 = {lift, wait}; mode 1 (lifted): P = {1, 2} with sub-space 1 = {put down (d += f)} and sub-space 2 = continuous swing Δ ∈ [−max_move, max_move]. Each action costs step_cost; d ≥ goal_distance on put-down gives goal_reward and ends. Defaults: optimum 8 actions, return 0.2.",
+    )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    #[derive(serde::Deserialize)]
-    struct Cfg {
-        max_move: f64,
-        goal_distance: f64,
-        step_cost: f64,
-        goal_reward: f64,
-        max_steps: i64,
-    }
-    let c: Cfg = args.config.deserialize()?;
+    let c = Cfg::from_config(args.config)?;
     if c.max_move <= 0.0 || c.max_move.is_nan() {
         return Err(ConfigError::at("max_move", "must be positive"));
     }
@@ -195,15 +184,15 @@ pub struct LiftStepTask {
 
 impl LiftStepTask {
     fn publish(&self, ctx: &mut dyn Context) {
-        ctx.publish(STATE, Value::Vector(self.world.state().to_vec()));
-        ctx.publish(SELECTABLE, Value::IntList(self.world.selectable().to_vec()));
-        ctx.publish(
-            REPORT,
-            Value::Record(vec![
-                ("steps".into(), self.steps as f64),
-                ("distance".into(), self.world.d),
-                ("goal".into(), f64::from(u8::from(self.goal))),
-            ]),
+        ctx.set(Port::State, self.world.state().to_vec());
+        ctx.set(Port::Selectable, self.world.selectable().to_vec());
+        ctx.set(
+            Port::Report,
+            vec![
+                ("steps".to_string(), self.steps as f64),
+                ("distance".to_string(), self.world.d),
+                ("goal".to_string(), f64::from(u8::from(self.goal))),
+            ],
         );
     }
 }
@@ -220,22 +209,20 @@ impl Module for LiftStepTask {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            EPISODE_START => {
+        match Port::of(slot)? {
+            Port::EpisodeStart => {
                 self.world = self.initial;
                 self.steps = 0;
                 self.goal = false;
                 self.running = true;
                 self.publish(ctx);
-                ctx.emit(STATE_SIGNAL, Value::Vector(self.world.state().to_vec()));
+                ctx.send(Port::StateSignal, self.world.state().to_vec());
             }
-            ACTION => {
+            Port::Action => {
                 if !self.running {
                     return Ok(());
                 }
-                let a = value
-                    .as_action()
-                    .ok_or_else(|| ModuleError::bad_value("action", value))?;
+                let a: &Action = expect(Port::Action, value)?;
                 let delta = a.params.first().copied().unwrap_or(0.0);
                 let (reward, goal) = self
                     .world
@@ -244,19 +231,19 @@ impl Module for LiftStepTask {
                 self.steps += 1;
                 self.goal = goal;
                 self.publish(ctx);
-                ctx.emit(REWARD_SIGNAL, Value::Real(reward));
+                ctx.send(Port::Reward, reward);
                 if goal {
                     self.running = false;
-                    ctx.emit(END_OF_EPISODE, Value::Bool(true));
+                    ctx.send(Port::EndOfEpisode, true);
                 } else {
-                    ctx.emit(STATE_SIGNAL, Value::Vector(self.world.state().to_vec()));
+                    ctx.send(Port::StateSignal, self.world.state().to_vec());
                     if self.steps >= self.max_steps {
                         self.running = false;
-                        ctx.emit(END_OF_EPISODE, Value::Bool(false));
+                        ctx.send(Port::EndOfEpisode, false);
                     }
                 }
             }
-            _ => return Err(ModuleError::bad_value("?", value)),
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }

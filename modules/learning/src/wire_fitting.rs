@@ -28,14 +28,11 @@
 //! lengths per sample, and they pile up in the corners of the range.
 
 use crate::fa::{
-    ActionValue, Alternative, FaModule, FaRef, Gradient, fa_out_port, push_alternatives,
+    ActionValue, Alternative, FaModule, FaPort, FaRef, Gradient, push_alternatives,
     selection_probabilities,
 };
 use crate::lfa::dot;
-use skyrs_api::{
-    Action, BuildArgs, ConfigError, ConfigKey, ConfigType, ConfigValue, Module, ModuleRng,
-    ModuleSpec,
-};
+use skyrs_api::{Action, BuildArgs, ConfigError, Module, ModuleConfig, ModuleRng, ModuleSpec};
 use skyrs_modules_core::select::boltzmann;
 use std::ops::Range;
 
@@ -431,84 +428,55 @@ impl ActionValue for WireFitting {
     }
 }
 
+/// How a learner's replacing eligibility trace treats the wires' positions U_i.
+#[derive(serde::Deserialize, PartialEq)]
+#[serde(rename_all = "lowercase")]
+enum UTrace {
+    Accumulating,
+    Replacing,
+}
+
+/// WireFitting's configuration.
+#[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
+struct Cfg {
+    /// length of φ(x)
+    features: i64,
+    /// lower end of the action range per dimension
+    min: Vec<f64>,
+    /// upper end of the action range per dimension
+    max: Vec<f64>,
+    /// wires per action dimension on the initial grid (empty: 3 each)
+    #[config(default = vec![])]
+    levels: Vec<i64>,
+    /// smoothing factor C of eq. 6
+    #[config(default = 0.001)]
+    c: f64,
+    /// measure distances and learn U_i in coordinates where [min, max] is [−1, 1] per dimension, so that C weighs the same in any units (SkyAI's wire-fitting works on actions scaled to [−1, 1]); false: in the action's own units
+    #[config(default = true)]
+    normalize: bool,
+    /// keep every U_i within [min, max] after each update (SkyAI's min/max constraint); false: wires move freely
+    #[config(default = true)]
+    constrain: bool,
+    /// per action dimension, keep each U_i within the ellipse of these radii around its initial grid point after each update, in the wires' coordinates (unit ones with `normalize`); SkyAI's grid wire-fitting requires this (its Radiuses; 0.4 with a 3-point grid over [−1, 1] in its humanoid agents); empty: no such limit
+    #[config(default = vec![])]
+    radius: Vec<f64>,
+    /// the gradient ∇θQ is scaled down to this Euclidean norm when longer (SkyAI's GradientMax of its humanoid wire-fitting agents); 0: never
+    #[config(default = 0.0)]
+    gradient_max: f64,
+    /// how a learner's replacing eligibility trace treats the U_i: "replacing", like θ, or "accumulating" (as SkyAI does: it replaces the traces of θ only, having found learning unstable when every parameter's trace was replaced). Accumulating learner traces accumulate everything
+    #[config(ty = Str, default = "replacing")]
+    u_trace: UTrace,
+}
+
 pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "WireFitting",
-        doc: "Wire-fitting over a continuous action space (paper eqs. 5, 6): q_i = θ_iᵀφ(x), u_i = U_i, θ = 0, U_i on a grid over [min, max] (`levels` per action dimension, 3×3 for 2-D). Greedy: the wire with the largest q_i; exploration: WF-Boltzmann. Actions carry the wire index and U_i in `params`.",
-        ports: vec![fa_out_port()],
-        config: vec![
-            ConfigKey::required("features", ConfigType::Int, "length of φ(x)"),
-            ConfigKey::required(
-                "min",
-                ConfigType::RealList,
-                "lower end of the action range per dimension",
-            ),
-            ConfigKey::required(
-                "max",
-                ConfigType::RealList,
-                "upper end of the action range per dimension",
-            ),
-            ConfigKey::new(
-                "levels",
-                ConfigType::IntList,
-                ConfigValue::List(vec![]),
-                "wires per action dimension on the initial grid (empty: 3 each)",
-            ),
-            ConfigKey::real("c", 0.001, "smoothing factor C of eq. 6"),
-            ConfigKey::new(
-                "normalize",
-                ConfigType::Bool,
-                ConfigValue::Bool(true),
-                "measure distances and learn U_i in coordinates where [min, max] is [−1, 1] per dimension, so that C weighs the same in any units (SkyAI's wire-fitting works on actions scaled to [−1, 1]); false: in the action's own units",
-            ),
-            ConfigKey::new(
-                "constrain",
-                ConfigType::Bool,
-                ConfigValue::Bool(true),
-                "keep every U_i within [min, max] after each update (SkyAI's min/max constraint); false: wires move freely",
-            ),
-            ConfigKey::new(
-                "radius",
-                ConfigType::RealList,
-                ConfigValue::List(vec![]),
-                "per action dimension, keep each U_i within the ellipse of these radii around its initial grid point after each update, in the wires' coordinates (unit ones with `normalize`); SkyAI's grid wire-fitting requires this (its Radiuses; 0.4 with a 3-point grid over [−1, 1] in its humanoid agents); empty: no such limit",
-            ),
-            ConfigKey::real(
-                "gradient_max",
-                0.0,
-                "the gradient ∇θQ is scaled down to this Euclidean norm when longer (SkyAI's GradientMax of its humanoid wire-fitting agents); 0: never",
-            ),
-            ConfigKey::new(
-                "u_trace",
-                ConfigType::Str,
-                ConfigValue::Str("replacing".into()),
-                "how a learner's replacing eligibility trace treats the U_i: \"replacing\", like θ, or \"accumulating\" (as SkyAI does: it replaces the traces of θ only, having found learning unstable when every parameter's trace was replaced). Accumulating learner traces accumulate everything",
-            ),
-        ],
-    }
+    ModuleSpec::declare::<FaPort, Cfg>(
+        "WireFitting",
+        "Wire-fitting over a continuous action space (paper eqs. 5, 6): q_i = θ_iᵀφ(x), u_i = U_i, θ = 0, U_i on a grid over [min, max] (`levels` per action dimension, 3×3 for 2-D). Greedy: the wire with the largest q_i; exploration: WF-Boltzmann. Actions carry the wire index and U_i in `params`.",
+    )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    #[derive(serde::Deserialize)]
-    struct Cfg {
-        features: i64,
-        min: Vec<f64>,
-        max: Vec<f64>,
-        levels: Vec<i64>,
-        c: f64,
-        normalize: bool,
-        constrain: bool,
-        radius: Vec<f64>,
-        gradient_max: f64,
-        u_trace: UTrace,
-    }
-    #[derive(serde::Deserialize, PartialEq)]
-    #[serde(rename_all = "lowercase")]
-    enum UTrace {
-        Accumulating,
-        Replacing,
-    }
-    let cfg: Cfg = args.config.deserialize()?;
+    let cfg = Cfg::from_config(args.config)?;
     if cfg.features < 1 {
         return Err(ConfigError::at("features", "must be at least 1"));
     }
