@@ -29,11 +29,14 @@
 //!
 //! `#[derive(Ports)]` numbers the ports by their position, names each after its variant in
 //! snake case (`EpisodeStart` is `episode_start`; `name = "..."` overrides it), documents it
-//! with its `///` comment and refuses two ports of one name. The attribute is
+//! with its `///` comment and refuses two ports of one name and kind (one name may serve a
+//! signal and an out: a connection picks by the kind of its other end). The attribute is
 //! `#[port(KIND, TYPE [, required] [, many | max = N] [, name = "..."])]` with KIND one of
 //! `signal`, `slot`, `out`, `input`, `fn_out`, `fn_in`, and TYPE a [`PortType`] variant
 //! (`Vector`, `Object("...")`) or any expression of type `PortType`; a function port's type is
 //! `ARG -> RESULT`. `many` lets a sink take any number of links, read by index (a list port).
+//! `#[port(flatten)] Common(CommonPorts)` puts another `Ports` enum's ports at that position, so
+//! modules can share a set of ports (and code generic over `P: Ports + From<CommonPorts>`).
 //! The derive also implements `Clone`, `Copy`, `Debug`, `PartialEq` and `Eq`; do not derive
 //! them as well.
 //!
@@ -376,5 +379,133 @@ impl From<()> for Value {
 impl From<Record> for Value {
     fn from(x: Record) -> Self {
         Value::Record(x)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::port::PortKind;
+    use crate::value::PortType;
+
+    /// Shared ports, flattened into two modules' port sets.
+    #[derive(Ports)]
+    enum Common {
+        /// a state
+        #[port(slot, Vector, required)]
+        State,
+        /// the features
+        #[port(fn_in, Vector -> Vector)]
+        Features,
+    }
+
+    #[derive(Ports)]
+    enum Learner {
+        /// the value
+        #[port(out, Real)]
+        Value,
+        #[port(flatten)]
+        Common(Common),
+        /// the chosen action
+        #[port(signal, Action, name = "action")]
+        ActionSignal,
+        /// the last action
+        #[port(out, Action)]
+        Action,
+        /// the sub-FAs
+        #[port(fn_in, Unit -> Object("x"), many)]
+        Sub,
+    }
+
+    #[test]
+    fn ports_are_numbered_in_order_through_flattened_sets() {
+        let specs = Learner::specs();
+        let names: Vec<_> = specs.iter().map(|p| (p.name, p.kind)).collect();
+        assert_eq!(
+            names,
+            vec![
+                ("value", PortKind::Out),
+                ("state", PortKind::Slot),
+                ("features", PortKind::FnIn),
+                ("action", PortKind::Signal),
+                ("action", PortKind::Out),
+                ("sub", PortKind::FnIn),
+            ]
+        );
+        assert_eq!(Learner::COUNT, 6);
+        assert!(specs[1].required && !specs[0].required);
+        assert_eq!(
+            (specs[2].ty, specs[2].ret),
+            (PortType::Vector, PortType::Vector)
+        );
+        assert_eq!(specs[5].ret, PortType::Object("x"));
+        assert_eq!(specs[5].max_connections, None, "`many`");
+        assert_eq!(specs[2].max_connections, Some(1));
+        assert_eq!(specs[1].doc, "a state");
+        for (i, spec) in specs.iter().enumerate() {
+            let p = Learner::from_index(i).unwrap();
+            assert_eq!(p.index(), i);
+            assert_eq!(p.name(), spec.name);
+        }
+        assert_eq!(Learner::from_index(6), None);
+        assert_eq!(
+            Learner::from(Common::Features),
+            Learner::Common(Common::Features)
+        );
+        assert_eq!(Learner::Common(Common::Features).index(), 2);
+        assert!(Learner::of(99).is_err());
+    }
+
+    #[derive(ModuleConfig, serde::Deserialize)]
+    #[allow(dead_code)]
+    struct Cfg {
+        /// a real
+        #[config(default = 0.5)]
+        rate: f64,
+        /// an integer, given as a literal the field's type takes
+        #[config(default = 3)]
+        count: usize,
+        /// a flag
+        #[config(default = true)]
+        on: bool,
+        /// a name
+        #[config(default = "x")]
+        name: String,
+        /// reals
+        #[config(default = vec![1.0, 2.0])]
+        list: Vec<f64>,
+        /// must be given
+        size: i64,
+        /// read from a string
+        #[config(ty = Str, default = "replacing")]
+        kind: String,
+    }
+
+    /// Types come from the fields, so a key cannot be declared one type and read as another:
+    /// the defaults read back, whatever the field's type.
+    #[test]
+    fn config_keys_are_typed_by_their_fields_and_defaults_read_back() {
+        let keys = Cfg::keys();
+        let types: Vec<_> = keys.iter().map(|k| (k.name, k.ty)).collect();
+        assert_eq!(
+            types,
+            vec![
+                ("rate", ConfigType::Real),
+                ("count", ConfigType::Int),
+                ("on", ConfigType::Bool),
+                ("name", ConfigType::Str),
+                ("list", ConfigType::RealList),
+                ("size", ConfigType::Int),
+                ("kind", ConfigType::Str),
+            ]
+        );
+        assert!(keys[5].default.is_none(), "no default: required");
+        assert_eq!(keys[1].default, Some(ConfigValue::Int(3)));
+        assert_eq!(keys[0].doc, "a real");
+        let config = Config::with_defaults(&keys, &[("size", ConfigValue::Int(7))]);
+        let c = Cfg::from_config(&config).unwrap();
+        assert_eq!((c.rate, c.count, c.on, c.size), (0.5, 3, true, 7));
+        assert_eq!((c.name.as_str(), c.kind.as_str()), ("x", "replacing"));
+        assert_eq!(c.list, vec![1.0, 2.0]);
     }
 }

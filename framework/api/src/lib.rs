@@ -1,5 +1,8 @@
 #![doc = include_str!("../README.md")]
 
+// The derives name `::skyrs_api`; this lets them be used inside this crate too (its tests).
+extern crate self as skyrs_api;
+
 pub mod config;
 pub mod declare;
 pub mod module;
@@ -8,6 +11,7 @@ pub mod port;
 pub mod registry;
 pub mod rng;
 pub mod schedule;
+pub mod shape;
 pub mod testing;
 pub mod value;
 
@@ -23,6 +27,7 @@ pub use port::{PortKind, PortSpec};
 pub use registry::Registry;
 pub use rng::{ModuleRng, RngState, derive_seed, rng_from_seed};
 pub use schedule::Schedule;
+pub use shape::{Dim, PortShape};
 pub use value::{Action, PortType, Record, Value};
 
 /// The version of this API. A plugin built against a different version is refused (see

@@ -201,6 +201,13 @@ pub trait Context {
 /// All methods have defaults so a module implements only what it uses. Port arguments are
 /// indices into the module's `ModuleSpec::ports`.
 pub trait Module: Send {
+    /// The sizes on the module's ports that its configuration fixes (see [`crate::shape`]):
+    /// the graph builder checks them along every connection, so `skyrs check` refuses a
+    /// wiring whose sizes disagree.
+    fn shapes(&self) -> Vec<crate::shape::PortShape> {
+        Vec::new()
+    }
+
     /// Called once after the whole graph is built, in schedule order (providers of functions
     /// before their callers). May publish initial outputs and emit the first events.
     fn start(&mut self, _ctx: &mut dyn Context) -> Result<(), ModuleError> {

@@ -269,6 +269,19 @@ impl Module for Guarded {
         self.run("finish", |m| m.finish(ctx))
     }
 
+    fn shapes(&self) -> Vec<crate::shape::PortShape> {
+        let Some(inner) = self.inner.as_deref().filter(|_| !self.panicked) else {
+            return Vec::new();
+        };
+        guard(|| inner.shapes()).unwrap_or_else(|panic| {
+            eprintln!(
+                "warning: plugin module type `{}` {panic} (in shapes); its sizes are not checked",
+                self.type_name
+            );
+            Vec::new()
+        })
+    }
+
     fn save_state(&self) -> Option<serde_json::Value> {
         let inner = self.inner.as_deref().filter(|_| !self.panicked)?;
         report_dropped(self.type_name, "save_state", guard(|| inner.save_state()))

@@ -515,6 +515,9 @@ impl Module for PluginModule {
     fn finish(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
         self.inner.finish(ctx)
     }
+    fn shapes(&self) -> Vec<skyrs_api::PortShape> {
+        self.inner.shapes()
+    }
     fn save_state(&self) -> Option<serde_json::Value> {
         self.inner.save_state()
     }

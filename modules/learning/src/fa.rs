@@ -11,7 +11,9 @@
 //! to it. `sel` is the selectable set P(x) (sub-space indices for the structured FA, action
 //! indices for a discrete FA; `None`: everything is selectable).
 
-use skyrs_api::{Action, Context, ModuleError, ModuleRng, PortContext, PortType, Ports, Value};
+use skyrs_api::{
+    Action, Context, ModuleError, ModuleRng, PortContext, PortShape, PortType, Ports, Value,
+};
 use std::ops::Range;
 use std::sync::{Arc, Mutex, MutexGuard};
 
@@ -24,6 +26,10 @@ pub trait ActionValue: Send {
     /// The weight of this FA's action set in the weighted Boltzmann selection (10): |U| for a
     /// discrete set, the number of wires for wire-fitting.
     fn size_weight(&self) -> f64;
+    /// |U| of a discrete action set; `None` for a continuous or structured one.
+    fn discrete_actions(&self) -> Option<usize> {
+        None
+    }
     /// Q(x, u).
     fn value(&mut self, x: &[f64], u: &Action) -> f64;
     /// Writes the greedy action argmax_u Q(x, u) over `sel` into `out`; returns max_u Q(x, u).
@@ -287,6 +293,15 @@ impl FaModule {
 }
 
 impl skyrs_api::Module for FaModule {
+    fn shapes(&self) -> Vec<PortShape> {
+        let fa = self.handle.lock();
+        let mut shape = PortShape::of(FaPort::Fa).is("features", fa.feature_len());
+        if let Some(n) = fa.discrete_actions() {
+            shape = shape.is("actions", n);
+        }
+        vec![shape]
+    }
+
     fn call(
         &mut self,
         _port: usize,

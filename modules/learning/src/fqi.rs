@@ -20,7 +20,7 @@ use crate::fa::{ActionValue, FaRef, Gradient};
 use crate::qlambda::Observed;
 use skyrs_api::{
     Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec,
-    PortContext, Ports, Value, expect,
+    PortContext, PortShape, Ports, Value, expect,
 };
 
 /// A state as the FA sees it: features and P(x).
@@ -474,6 +474,14 @@ fn episode_from_json(v: &serde_json::Value) -> Result<Episode, serde_json::Error
 }
 
 impl Module for FqiModule {
+    /// The basis's features are the FA's.
+    fn shapes(&self) -> Vec<PortShape> {
+        vec![
+            PortShape::of(Port::Features).var("len", "features"),
+            PortShape::of(Port::Fa).var("features", "features"),
+        ]
+    }
+
     /// The stored best episodes and the counters (checkpoints are at episode boundaries).
     fn save_state(&self) -> Option<serde_json::Value> {
         Some(serde_json::json!({

@@ -17,7 +17,7 @@ use crate::fa::{FaRef, check_len};
 use crate::qlambda::{Cfg, LearnerPort, Observed, PengQ, TraceKind, episode_of};
 use skyrs_api::{
     Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleRng,
-    ModuleSpec, PortContext, Ports, Value, expect, rng_from_seed,
+    ModuleSpec, PortContext, PortShape, Ports, Value, expect, rng_from_seed,
 };
 
 /// The two-layer learner without ports.
@@ -226,6 +226,17 @@ pub struct HrlModule {
 }
 
 impl Module for HrlModule {
+    /// One feature vector for every layer; the higher module has one action per lower module.
+    fn shapes(&self) -> Vec<PortShape> {
+        vec![
+            PortShape::of(Port::from(LearnerPort::Features)).var("len", "features"),
+            PortShape::of(Port::Higher)
+                .var("features", "features")
+                .links_of("actions", Port::Lower),
+            PortShape::of(Port::Lower).var("features", "features"),
+        ]
+    }
+
     /// Checkpoints are taken at episode boundaries, where traces are about to be cleared and
     /// nothing is pending: the random stream is the whole state (θ lives in the FA modules).
     fn save_state(&self) -> Option<serde_json::Value> {

@@ -94,6 +94,9 @@ impl ActionValue for LinearFa {
     fn size_weight(&self) -> f64 {
         self.actions as f64
     }
+    fn discrete_actions(&self) -> Option<usize> {
+        Some(self.actions)
+    }
     fn value(&mut self, x: &[f64], u: &Action) -> f64 {
         self.q(x, u.index.min(self.actions - 1))
     }

@@ -15,7 +15,7 @@
 
 use skyrs_api::{
     BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
-    Ports, Value, expect,
+    PortShape, Ports, Value, expect,
 };
 use std::fmt::Write;
 
@@ -460,6 +460,14 @@ impl NgnetModule {
 }
 
 impl Module for NgnetModule {
+    fn shapes(&self) -> Vec<PortShape> {
+        let n = self.net.len();
+        [Port::Features, Port::Phi, Port::PhiEvent]
+            .into_iter()
+            .map(|p| PortShape::of(p).is("len", n))
+            .collect()
+    }
+
     fn on_signal(
         &mut self,
         slot: usize,

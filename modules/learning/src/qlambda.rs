@@ -21,7 +21,7 @@
 use crate::fa::{ActionValue, Alternative, FaRef, Gradient, check_len};
 use skyrs_api::{
     Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleRng,
-    ModuleSpec, PortContext, Ports, RngState, Schedule, Value, expect, rng_from_seed,
+    ModuleSpec, PortContext, PortShape, Ports, RngState, Schedule, Value, expect, rng_from_seed,
 };
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
@@ -401,6 +401,14 @@ impl QLambda {
 }
 
 impl Module for QLambda {
+    /// The basis's features are the FA's.
+    fn shapes(&self) -> Vec<PortShape> {
+        vec![
+            PortShape::of(Port::from(LearnerPort::Features)).var("len", "features"),
+            PortShape::of(Port::Fa).var("features", "features"),
+        ]
+    }
+
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
         let fa = FaRef::fetch(ctx, Port::Fa)?;
         let n = fa.lock().num_params();

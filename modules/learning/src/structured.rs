@@ -16,7 +16,7 @@ use crate::fa::{
 };
 use skyrs_api::{
     Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleRng,
-    ModuleSpec, PortContext, Ports, Value,
+    ModuleSpec, PortContext, PortShape, Ports, Value,
 };
 use skyrs_modules_core::select::boltzmann;
 use std::ops::Range;
@@ -291,6 +291,14 @@ pub struct StructuredModule {
 }
 
 impl Module for StructuredModule {
+    /// Every sub-FA reads the same features, and so does the structured FA.
+    fn shapes(&self) -> Vec<PortShape> {
+        vec![
+            PortShape::of(Port::Sub).var("features", "features"),
+            PortShape::of(Port::Fa).var("features", "features"),
+        ]
+    }
+
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
         let subs = (0..ctx.links(Port::Sub))
             .map(|p| FaRef::fetch_at(ctx, Port::Sub, p))

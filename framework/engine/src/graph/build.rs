@@ -3,7 +3,8 @@
 //! Checks, each reported at the script position that caused it: module types exist; config keys
 //! exist and have the declared types; the module's own config checks pass; connections join
 //! existing ports of compatible kinds and equal types; arity limits hold; required ports are
-//! connected; function calls form no cycle.
+//! connected; function calls form no cycle; the sizes the built modules declare on their ports
+//! agree along every connection.
 
 use super::{Edge, Graph, Node};
 use crate::diag::{Diagnostic, SourceMap, Span, suggestion_hint};
@@ -97,6 +98,7 @@ pub fn build_graph(
     check_arity(&graph, program)?;
     check_required(&graph)?;
     super::schedule::check_call_cycles(&graph)?;
+    super::shapes::check_shapes(&graph, &instances)?;
     Ok((graph, instances))
 }
 

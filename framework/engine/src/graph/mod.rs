@@ -3,6 +3,7 @@
 pub mod build;
 pub mod dot;
 pub mod schedule;
+pub mod shapes;
 
 use crate::diag::Span;
 use petgraph::graph::{DiGraph, NodeIndex};
