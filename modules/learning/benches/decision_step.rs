@@ -11,10 +11,10 @@
 use skyrs_api::testing::TestContext;
 use skyrs_api::{Action, ConfigValue, Value, rng_from_seed};
 use skyrs_learning::fa::FaRef;
-use skyrs_learning::lfa::LinearFa;
-use skyrs_learning::qlambda::{self, PengQ, TraceKind};
-use skyrs_learning::structured::StructuredFa;
-use skyrs_learning::wire_fitting::WireFitting;
+use skyrs_learning::fa::linear::LinearFa;
+use skyrs_learning::fa::structured::StructuredFa;
+use skyrs_learning::fa::wire_fitting::WireFitting;
+use skyrs_learning::learners::qlambda::{self, PengQ, TraceKind};
 use skyrs_learning::{Grid, Ngnet};
 use std::hint::black_box;
 use std::time::Instant;

@@ -14,7 +14,7 @@
 //!   wait for their next turn).
 
 use crate::fa::{FaRef, check_len};
-use crate::qlambda::{Cfg, LearnerPort, Observed, PengQ, TraceKind, episode_of};
+use crate::learners::qlambda::{Cfg, LearnerPort, Observed, PengQ, TraceKind, episode_of};
 use skyrs_api::{
     Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleRng,
     ModuleSpec, PortContext, PortShape, Ports, Value, expect, rng_from_seed,
@@ -327,7 +327,7 @@ impl Module for HrlModule {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lfa::LinearFa;
+    use crate::fa::linear::LinearFa;
     use skyrs_api::Schedule;
 
     /// Two rooms joined by a door; start top-left, goal bottom-right, 8 moves at best.

@@ -324,8 +324,8 @@ impl Module for StructuredModule {
 mod tests {
     use super::*;
     use crate::fa::gradient_error;
-    use crate::lfa::LinearFa;
-    use crate::wire_fitting::WireFitting;
+    use crate::fa::linear::LinearFa;
+    use crate::fa::wire_fitting::WireFitting;
     use skyrs_modules_core::select::boltzmann_probabilities;
 
     /// The paper's layout: chst (2 actions), dwnft (1 action), sf (3×3 wires).

@@ -17,7 +17,7 @@
 //! the early falls. The paper does not mention it.
 
 use crate::fa::{ActionValue, FaRef, Gradient};
-use crate::qlambda::Observed;
+use crate::learners::qlambda::Observed;
 use skyrs_api::{
     Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec,
     PortContext, PortShape, Ports, Value, expect,
@@ -621,7 +621,7 @@ impl Module for FqiModule {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lfa::LinearFa;
+    use crate::fa::linear::LinearFa;
 
     /// A 4-state deterministic MDP with 2 actions: action 1 moves right (reward 0, from state 3:
     /// reward 1 and terminal), action 0 stays (reward 0.1, state 3 to 0). Features one-hot, so

@@ -519,7 +519,7 @@ mod tests {
     fn learner(p: LearnerPort) -> usize {
         Port::from(p).index()
     }
-    use crate::lfa::LinearFa;
+    use crate::fa::linear::LinearFa;
 
     /// One update on a 3-state chain 0 → 1 → 2 with two actions and overlapping features
     /// φ(0) = (1, 0, 0), φ(1) = (0.5, 0.5, 0), φ(2) = (0, 0, 1), computed by hand from (1a)–(1d).
@@ -564,7 +564,7 @@ mod tests {
     /// Tr + ∇ of (1d), the others sign(∇)·max(|Tr|, |∇|).
     #[test]
     fn replacing_traces_accumulate_the_blocks_the_fa_marks() {
-        use crate::wire_fitting::WireFitting;
+        use crate::fa::wire_fitting::WireFitting;
         for accumulate in [true, false] {
             // One action dimension over [-1, 1], wires at -1, 0, 1; two features.
             let mut fa = WireFitting::on_grid(2, &[3], &[-1.0], &[1.0], 0.001)

@@ -27,11 +27,11 @@
 //! Q iteration's replays of actions that no longer sit on any wire pull wires by several unit
 //! lengths per sample, and they pile up in the corners of the range.
 
+use crate::fa::linear::dot;
 use crate::fa::{
     ActionValue, Alternative, FaModule, FaPort, FaRef, Gradient, push_alternatives,
     selection_probabilities,
 };
-use crate::lfa::dot;
 use skyrs_api::{Action, BuildArgs, ConfigError, Module, ModuleConfig, ModuleRng, ModuleSpec};
 use skyrs_modules_core::select::boltzmann;
 use std::ops::Range;
@@ -73,7 +73,7 @@ pub struct WireFitting {
 impl WireFitting {
     /// θ = 0 and U_i on a grid of `levels[d]` points per action dimension over [min, max].
     pub fn on_grid(features: usize, levels: &[usize], min: &[f64], max: &[f64], c: f64) -> Self {
-        let grid = crate::ngnet::Grid {
+        let grid = crate::basis::ngnet::Grid {
             levels: levels.to_vec(),
             min: min.to_vec(),
             max: max.to_vec(),

@@ -2,7 +2,7 @@
 //! point, so a discretised FA (the paper's Q_sf^disc, an LFA over a 3×3 grid of U_sf) can drive a
 //! task that expects continuous parameters. Actions of other sub-spaces pass through unchanged.
 
-use crate::ngnet::Grid;
+use crate::basis::ngnet::Grid;
 use skyrs_api::{
     Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec,
     PortContext, Ports, Value, expect,

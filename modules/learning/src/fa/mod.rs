@@ -11,6 +11,11 @@
 //! to it. `sel` is the selectable set P(x) (sub-space indices for the structured FA, action
 //! indices for a discrete FA; `None`: everything is selectable).
 
+pub mod action_grid;
+pub mod linear;
+pub mod structured;
+pub mod wire_fitting;
+
 use skyrs_api::{
     Action, Context, ModuleError, ModuleRng, PortContext, PortShape, PortType, Ports, Value,
 };
