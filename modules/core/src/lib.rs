@@ -9,6 +9,7 @@ pub mod maze;
 pub mod reward;
 pub mod select;
 pub mod tabular_q;
+pub mod task;
 pub mod utils;
 
 use skyrs_api::Registry;

@@ -15,9 +15,9 @@
 //! cycles of lift, +0.5, +0.5, down: 8 actions, return 1 − 0.8 = 0.2 (see [`optimal_return`]).
 
 use skyrs_api::{
-    Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec,
-    PortContext, Ports, Value, expect,
+    Action, BuildArgs, ConfigError, Module, ModuleConfig, ModuleRng, ModuleSpec, Record,
 };
+use skyrs_modules_core::task::{EpisodicTask, Step, SteppedTaskPort, TaskModule};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LiftStep {
@@ -90,35 +90,6 @@ pub fn optimal_return(t: &LiftStep) -> (usize, f64) {
     best
 }
 
-/// LiftStepTask's ports.
-#[derive(Ports)]
-enum Port {
-    /// reset (mode 0, f = d = 0) and emit the first state
-    #[port(slot, Int, required)]
-    EpisodeStart,
-    /// act: space 0/1 discrete, space 2 with params[0] = Δ
-    #[port(slot, Action, required)]
-    Action,
-    /// (mode, f, d): a decision is needed
-    #[port(signal, Vector, name = "state")]
-    StateSignal,
-    /// reward of the last action
-    #[port(signal, Real)]
-    Reward,
-    /// true: goal (terminal); false: cut off
-    #[port(signal, Bool)]
-    EndOfEpisode,
-    /// the current state
-    #[port(out, Vector)]
-    State,
-    /// P(x): the selectable sub-spaces of the current state
-    #[port(out, IntList)]
-    Selectable,
-    /// steps, distance and goal (1/0) of the episode
-    #[port(out, Record)]
-    Report,
-}
-
 /// LiftStepTask's configuration.
 #[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
 struct Cfg {
@@ -140,9 +111,9 @@ struct Cfg {
 }
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec::declare::<Port, Cfg>(
+    ModuleSpec::declare::<SteppedTaskPort, Cfg>(
         "LiftStepTask",
-        "Toy task for the structured FA: state (mode, f, d); mode 0 (foot down): P = {0} with sub-space 0 = {lift, wait}; mode 1 (lifted): P = {1, 2} with sub-space 1 = {put down (d += f)} and sub-space 2 = continuous swing Δ ∈ [−max_move, max_move]. Each action costs step_cost; d ≥ goal_distance on put-down gives goal_reward and ends. Defaults: optimum 8 actions, return 0.2.",
+        "Toy task for the structured FA: state (mode, f, d); mode 0 (foot down): P = {0} with sub-space 0 = {lift, wait}; mode 1 (lifted): P = {1, 2} with sub-space 1 = {put down (d += f)} and sub-space 2 = continuous swing Δ ∈ [−max_move, max_move]. Each action costs step_cost; d ≥ goal_distance on put-down gives goal_reward and ends. Defaults: optimum 8 actions, return 0.2. Actions: space 0/1 discrete, space 2 with params[0] = Δ. Reports steps, distance and goal (1/0).",
     )
 }
 
@@ -163,89 +134,55 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         f: 0.0,
         d: 0.0,
     };
-    Ok(Box::new(LiftStepTask {
+    let task = LiftStepTask {
         world,
         initial: world,
-        max_steps: c.max_steps as u64,
-        steps: 0,
-        running: false,
         goal: false,
-    }))
+    };
+    Ok(Box::new(TaskModule::new(
+        task,
+        c.max_steps as u64,
+        args.seed,
+    )))
 }
 
+/// The toy as an episodic task.
 pub struct LiftStepTask {
     world: LiftStep,
     initial: LiftStep,
-    max_steps: u64,
-    steps: u64,
-    running: bool,
     goal: bool,
 }
 
-impl LiftStepTask {
-    fn publish(&self, ctx: &mut dyn Context) {
-        ctx.set(Port::State, self.world.state().to_vec());
-        ctx.set(Port::Selectable, self.world.selectable().to_vec());
-        ctx.set(
-            Port::Report,
-            vec![
-                ("steps".to_string(), self.steps as f64),
-                ("distance".to_string(), self.world.d),
-                ("goal".to_string(), f64::from(u8::from(self.goal))),
-            ],
-        );
-    }
-}
-
-impl Module for LiftStepTask {
-    fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        self.publish(ctx);
-        Ok(())
+impl EpisodicTask for LiftStepTask {
+    fn reset(&mut self, _: &mut ModuleRng) {
+        self.world = self.initial;
+        self.goal = false;
     }
 
-    fn on_signal(
-        &mut self,
-        slot: usize,
-        value: &Value,
-        ctx: &mut dyn Context,
-    ) -> Result<(), ModuleError> {
-        match Port::of(slot)? {
-            Port::EpisodeStart => {
-                self.world = self.initial;
-                self.steps = 0;
-                self.goal = false;
-                self.running = true;
-                self.publish(ctx);
-                ctx.send(Port::StateSignal, self.world.state().to_vec());
-            }
-            Port::Action => {
-                if !self.running {
-                    return Ok(());
-                }
-                let a: &Action = expect(Port::Action, value)?;
-                let delta = a.params.first().copied().unwrap_or(0.0);
-                let (reward, goal) = self
-                    .world
-                    .step(a.space, a.index, delta)
-                    .map_err(ModuleError::new)?;
-                self.steps += 1;
-                self.goal = goal;
-                self.publish(ctx);
-                ctx.send(Port::Reward, reward);
-                if goal {
-                    self.running = false;
-                    ctx.send(Port::EndOfEpisode, true);
-                } else {
-                    ctx.send(Port::StateSignal, self.world.state().to_vec());
-                    if self.steps >= self.max_steps {
-                        self.running = false;
-                        ctx.send(Port::EndOfEpisode, false);
-                    }
-                }
-            }
-            other => return Err(other.unhandled()),
-        }
-        Ok(())
+    fn state(&self) -> Vec<f64> {
+        self.world.state().to_vec()
+    }
+
+    fn selectable(&self) -> Option<Vec<i64>> {
+        Some(self.world.selectable().to_vec())
+    }
+
+    fn step(&mut self, a: &Action) -> Result<Step, String> {
+        let delta = a.params.first().copied().unwrap_or(0.0);
+        let (reward, goal) = self.world.step(a.space, a.index, delta)?;
+        self.goal = goal;
+        Ok(Step {
+            reward,
+            terminal: goal,
+        })
+    }
+
+    fn report(&self, steps: u64) -> Record {
+        vec![
+            ("steps".to_string(), steps as f64),
+            ("distance".to_string(), self.world.d),
+            ("goal".to_string(), f64::from(u8::from(self.goal))),
+        ]
     }
 }
 

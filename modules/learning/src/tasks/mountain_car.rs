@@ -8,9 +8,9 @@
 
 use rand::Rng;
 use skyrs_api::{
-    Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleRng,
-    ModuleSpec, PortContext, Ports, RngState, Value, expect, rng_from_seed,
+    Action, BuildArgs, ConfigError, Module, ModuleConfig, ModuleRng, ModuleSpec, Record,
 };
+use skyrs_modules_core::task::{EpisodicTask, Step, SteppedTaskPort, TaskModule};
 
 pub const X_MIN: f64 = -1.2;
 pub const X_GOAL: f64 = 0.5;
@@ -52,32 +52,6 @@ impl MountainCar {
     }
 }
 
-/// MountainCarTask's ports.
-#[derive(Ports)]
-enum Port {
-    /// put the car at a random start and emit the first state
-    #[port(slot, Int, required)]
-    EpisodeStart,
-    /// apply a force for one step
-    #[port(slot, Action, required)]
-    Action,
-    /// (x, v): a decision is needed
-    #[port(signal, Vector, name = "state")]
-    StateSignal,
-    /// reward of the last step (−1)
-    #[port(signal, Real)]
-    Reward,
-    /// true: goal reached (terminal); false: cut off at max_steps
-    #[port(signal, Bool)]
-    EndOfEpisode,
-    /// the current (x, v)
-    #[port(out, Vector)]
-    State,
-    /// steps and goal (1/0) of the current episode
-    #[port(out, Record)]
-    Report,
-}
-
 /// MountainCarTask's configuration.
 #[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
 struct Cfg {
@@ -90,9 +64,9 @@ struct Cfg {
 }
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec::declare::<Port, Cfg>(
+    ModuleSpec::declare::<SteppedTaskPort, Cfg>(
         "MountainCarTask",
-        "Mountain car (Sutton & Barto): state (x, v); actions: discrete index 0/1/2 = force −1/0/+1, or a continuous force in params[0] (clipped to [−1, 1]). Reward −1 per step; x ≥ 0.5 is terminal; cut off after max_steps. After each action: reward, then state (unless terminal), then end_of_episode if it ended.",
+        "Mountain car (Sutton & Barto): state (x, v); actions: discrete index 0/1/2 = force −1/0/+1, or a continuous force in params[0] (clipped to [−1, 1]). Reward −1 per step; x ≥ 0.5 is terminal; cut off after max_steps. After each action: reward, then state (unless terminal), then end_of_episode if it ended. Reports steps and goal (1/0).",
     )
 }
 
@@ -101,104 +75,56 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
     if cfg.max_steps < 1 {
         return Err(ConfigError::at("max_steps", "must be at least 1"));
     }
-    Ok(Box::new(MountainCarTask {
+    let task = MountainCarTask {
         car: MountainCar { x: -0.5, v: 0.0 },
-        max_steps: cfg.max_steps as u64,
         random_start: cfg.random_start,
-        rng: rng_from_seed(args.seed),
-        steps: 0,
-        running: false,
         goal: false,
-    }))
+    };
+    Ok(Box::new(TaskModule::new(
+        task,
+        cfg.max_steps as u64,
+        args.seed,
+    )))
 }
 
+/// The mountain car as an episodic task.
 pub struct MountainCarTask {
     car: MountainCar,
-    max_steps: u64,
     random_start: bool,
-    rng: ModuleRng,
-    steps: u64,
-    running: bool,
     goal: bool,
 }
 
-impl MountainCarTask {
-    fn publish(&self, ctx: &mut dyn Context) {
-        ctx.set(Port::State, vec![self.car.x, self.car.v]);
-        ctx.set(
-            Port::Report,
-            vec![
-                ("steps".to_string(), self.steps as f64),
-                ("goal".to_string(), f64::from(u8::from(self.goal))),
-            ],
-        );
-    }
-}
-
-impl Module for MountainCarTask {
-    fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        self.publish(ctx);
-        Ok(())
+impl EpisodicTask for MountainCarTask {
+    fn reset(&mut self, rng: &mut ModuleRng) {
+        self.car = if self.random_start {
+            MountainCar::start(rng)
+        } else {
+            MountainCar { x: -0.5, v: 0.0 }
+        };
+        self.goal = false;
     }
 
-    fn on_signal(
-        &mut self,
-        slot: usize,
-        value: &Value,
-        ctx: &mut dyn Context,
-    ) -> Result<(), ModuleError> {
-        match Port::of(slot)? {
-            Port::EpisodeStart => {
-                self.car = if self.random_start {
-                    MountainCar::start(&mut self.rng)
-                } else {
-                    MountainCar { x: -0.5, v: 0.0 }
-                };
-                self.steps = 0;
-                self.goal = false;
-                self.running = true;
-                self.publish(ctx);
-                ctx.send(Port::StateSignal, vec![self.car.x, self.car.v]);
-            }
-            Port::Action => {
-                // An action answering the cut-off state arrives after the end: ignored.
-                if !self.running {
-                    return Ok(());
-                }
-                let a: &Action = expect(Port::Action, value)?;
-                let force = MountainCar::force(a);
-                if !force.is_finite() {
-                    return Err(ModuleError::new(format!("force {force} is not a number")));
-                }
-                self.goal = self.car.step(force);
-                self.steps += 1;
-                self.publish(ctx);
-                ctx.send(Port::Reward, -1.0);
-                if self.goal {
-                    self.running = false;
-                    ctx.send(Port::EndOfEpisode, true);
-                } else {
-                    ctx.send(Port::StateSignal, vec![self.car.x, self.car.v]);
-                    if self.steps >= self.max_steps {
-                        self.running = false;
-                        ctx.send(Port::EndOfEpisode, false);
-                    }
-                }
-            }
-            other => return Err(other.unhandled()),
+    fn state(&self) -> Vec<f64> {
+        vec![self.car.x, self.car.v]
+    }
+
+    fn step(&mut self, action: &Action) -> Result<Step, String> {
+        let force = MountainCar::force(action);
+        if !force.is_finite() {
+            return Err(format!("force {force} is not a number"));
         }
-        Ok(())
+        self.goal = self.car.step(force);
+        Ok(Step {
+            reward: -1.0,
+            terminal: self.goal,
+        })
     }
 
-    fn save_state(&self) -> Option<serde_json::Value> {
-        Some(serde_json::json!({ "rng": RngState::capture(&self.rng) }))
-    }
-
-    fn load_state(&mut self, state: &serde_json::Value) -> Result<(), ModuleError> {
-        let rng: RngState = serde_json::from_value(state["rng"].clone())
-            .map_err(|e| ModuleError::new(format!("bad checkpoint: {e}")))?;
-        self.rng = rng.restore();
-        Ok(())
+    fn report(&self, steps: u64) -> Record {
+        vec![
+            ("steps".to_string(), steps as f64),
+            ("goal".to_string(), f64::from(u8::from(self.goal))),
+        ]
     }
 }
 
