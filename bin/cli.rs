@@ -103,18 +103,6 @@ pub struct RunArgs {
     pub checkpoint_every: Option<u64>,
 }
 
-impl RunArgs {
-    /// The load options of a fresh run (`file` is present unless `--resume` is).
-    pub fn load_args(&self) -> Option<LoadArgs> {
-        Some(LoadArgs {
-            file: self.file.clone()?,
-            set: self.set.clone(),
-            path: self.path.clone(),
-            seed: self.seed,
-        })
-    }
-}
-
 #[derive(Args, Debug)]
 pub struct ModulesArgs {
     /// Show only this module type.

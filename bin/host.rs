@@ -2,9 +2,8 @@
 
 use crate::cli::LoadArgs;
 use skyrs_api::Registry;
-use skyrs_framework::{
-    Agent, DylibLoader, LoadFailure, LoadOptions, SearchPath, load_agent, load_agent_text,
-};
+use skyrs_framework::run::{Host, RunSettings};
+use skyrs_framework::{Agent, DylibLoader, LoadFailure};
 use std::path::PathBuf;
 
 /// Every module type built into skyrs.
@@ -16,43 +15,21 @@ pub fn builtin_registry() -> Registry {
     registry
 }
 
-/// The include search path: the agent's own folder is searched first by the resolver, then
-/// `agents/` under the current folder, then every `--path`.
-pub fn search_path(args: &LoadArgs) -> SearchPath {
-    let mut dirs = vec![PathBuf::from("agents")];
-    dirs.extend(args.path.iter().cloned());
-    SearchPath { dirs }
+/// The built-in module types, plugins from `SKYRS_PLUGIN_PATH` and the executable's folder,
+/// and includes searched (after the agent's own folder) in `agents/` under the current folder,
+/// then in every `--path`.
+pub fn run_host() -> Host {
+    Host::new(builtin_registry())
+        .with_plugins(DylibLoader::from_env())
+        .with_search(vec![PathBuf::from("agents")])
 }
 
+/// The agent of `skyrs check`, `graph` and `sweep`'s up-front check.
 pub fn load(args: &LoadArgs) -> Result<Agent, LoadFailure> {
-    let mut registry = builtin_registry();
-    let options = LoadOptions {
-        search: search_path(args),
+    let settings = RunSettings {
         overrides: args.set.clone(),
-        seed: args.seed,
+        path: args.path.clone(),
+        ..RunSettings::new(&args.file, args.seed)
     };
-    load_agent(
-        &args.file,
-        &mut registry,
-        &mut DylibLoader::from_env(),
-        &options,
-    )
-}
-
-/// As [`load`], for an agent given as text (a run directory's `agent.resolved`); `args.file`
-/// names it and is the base of relative paths.
-pub fn load_text(args: &LoadArgs, text: &str) -> Result<Agent, LoadFailure> {
-    let mut registry = builtin_registry();
-    let options = LoadOptions {
-        search: search_path(args),
-        overrides: args.set.clone(),
-        seed: args.seed,
-    };
-    load_agent_text(
-        &args.file,
-        text,
-        &mut registry,
-        &mut DylibLoader::from_env(),
-        &options,
-    )
+    run_host().load(&settings, None)
 }

@@ -11,7 +11,6 @@ mod progress;
 mod report;
 mod results;
 mod run_cmd;
-mod run_dir;
 mod run_summary;
 mod stats;
 mod sweep_cmd;

@@ -5,12 +5,11 @@
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use skyrs_api::{ConfigValue, Progress};
-use skyrs_framework::Agent;
+use skyrs_framework::Graph;
+use skyrs_framework::run::MANAGER_TYPE;
 use std::collections::VecDeque;
 use std::time::Duration;
 
-/// The module type whose `episode_start` marks the episode boundaries.
-pub const MANAGER_TYPE: &str = "LearningManager";
 const LOGGER_TYPE: &str = "EpisodeLogger";
 const KEYBOARD_TYPE: &str = "KeyboardGait";
 /// Episodes the rolling summary averages over.
@@ -32,8 +31,8 @@ pub struct AgentFacts {
 }
 
 impl AgentFacts {
-    pub fn of(agent: &Agent) -> AgentFacts {
-        let g = &agent.graph.graph;
+    pub fn of(graph: &Graph) -> AgentFacts {
+        let g = &graph.graph;
         let mut facts = AgentFacts::default();
         for n in g.node_indices().map(|i| &g[i]) {
             if n.spec.type_name == MANAGER_TYPE {
@@ -260,7 +259,7 @@ mod tests {
             seed: 1,
         };
         let agent = crate::host::load(&load).map_err(|f| f.render()).unwrap();
-        let facts = AgentFacts::of(&agent);
+        let facts = AgentFacts::of(&agent.graph);
         assert_eq!(facts.managers, ["manager"]);
         assert_eq!(facts.episodes, Some(100));
         assert_eq!(facts.log_files, ["episodes.csv"]);
@@ -272,7 +271,7 @@ mod tests {
         let agent = crate::host::load(&keyboard)
             .map_err(|f| f.render())
             .unwrap();
-        assert!(AgentFacts::of(&agent).keyboard_on_terminal);
+        assert!(AgentFacts::of(&agent.graph).keyboard_on_terminal);
         let from_file = crate::cli::LoadArgs {
             set: vec!["keys.file=\"keys/two-steps.keys\"".into()],
             ..keyboard
@@ -280,7 +279,7 @@ mod tests {
         let agent = crate::host::load(&from_file)
             .map_err(|f| f.render())
             .unwrap();
-        assert!(!AgentFacts::of(&agent).keyboard_on_terminal);
+        assert!(!AgentFacts::of(&agent.graph).keyboard_on_terminal);
     }
 
     #[test]

@@ -1,61 +1,20 @@
 //! The body of the checkpoint fuzzer: damage a real checkpoint of the maze tutorial (its bytes,
-//! or its decoded state: numbers, lengths, types, missing keys) and resume from it in-process.
+//! or its decoded state: numbers, lengths, types, missing keys) and resume from it in-process,
+//! as `skyrs run --resume` does.
 //! A damaged checkpoint must be refused with a message, or, if it is still a valid state,
 //! accepted and run; never a panic.
 
 use crate::agent_fuzz::{Mutator, registry};
 use serde_json::Value as J;
-use skyrs_api::RunInfo;
-use skyrs_framework::runtime::{CHECKPOINT_FILE, Cadence, Checkpoint, Checkpointer};
-use skyrs_framework::{LoadOptions, NoPlugins, load_agent};
-use std::cell::RefCell;
+use skyrs_framework::run::{Host, RESOLVED_FILE, RUN_FILE, ResumeOptions, Run, RunSettings};
+use skyrs_framework::runtime::{CHECKPOINT_FILE, Checkpoint};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
-use std::rc::Rc;
 
 const MAZE: &str = "agents/tutorial/maze-ql.agent";
 
 fn maze() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(MAZE)
-}
-
-/// Runs the maze for `episodes` in `dir` (which the run owns), checkpointing as `skyrs run`
-/// does, starting from `from` if given; `Err` if the checkpoint is refused.
-fn run_maze(dir: &Path, episodes: u64, from: Option<&Checkpoint>) -> Result<(), String> {
-    let options = LoadOptions {
-        seed: 1,
-        ..LoadOptions::default()
-    };
-    let agent =
-        load_agent(&maze(), &mut registry(), &mut NoPlugins, &options).map_err(|f| f.render())?;
-    let mut runtime = agent.into_runtime(RunInfo {
-        seed: 1,
-        episodes: Some(episodes),
-        out_dir: Some(dir.to_path_buf()),
-        greedy: false,
-    });
-    let first = match from {
-        Some(c) => {
-            c.restore(&mut runtime)?;
-            c.episode
-        }
-        None => 0,
-    };
-    let hook = Rc::new(RefCell::new(Checkpointer::new(
-        dir.to_path_buf(),
-        Cadence::from_count(None),
-        first,
-        Some(episodes),
-    )));
-    let h = hook.clone();
-    runtime
-        .on_boundary("manager", "episode_start", move |b| {
-            h.borrow_mut().at_boundary(b)
-        })
-        .map_err(|e| e.to_string())?;
-    // A run that fails (a file shorter than its checkpoint, ...) is fine: it said why.
-    let _ = runtime.run();
-    Ok(())
 }
 
 /// A real checkpoint and the run directory it belongs to.
@@ -66,11 +25,16 @@ pub struct Seed {
 }
 
 impl Seed {
-    /// Runs the maze for 30 episodes in `dir`.
+    /// Runs the maze for 30 episodes in `dir`, as `skyrs run` does.
     pub fn new(dir: &Path) -> Self {
         let _ = std::fs::remove_dir_all(dir);
-        std::fs::create_dir_all(dir).unwrap();
-        run_maze(dir, 30, None).unwrap();
+        let settings = RunSettings {
+            episodes: Some(30),
+            ..RunSettings::new(maze(), 1)
+        };
+        let run = Run::fresh(settings, Some(dir), &mut Host::new(registry()))
+            .unwrap_or_else(|e| panic!("{}", e.render()));
+        let _ = run.execute();
         Self {
             dir: dir.to_path_buf(),
             bytes: std::fs::read(dir.join(CHECKPOINT_FILE)).unwrap(),
@@ -158,16 +122,29 @@ pub fn one_round(seed: &Seed, m: &mut Mutator, scratch: &Path) -> Result<bool, S
         }
         c.to_bytes()
     };
+    // The seed's run directory with the damaged checkpoint, resumed to 34 episodes: refused
+    // with a message, or run (a run that fails, a file shorter than its checkpoint, ..., is
+    // fine: it said why).
     let _ = std::fs::remove_dir_all(scratch);
     std::fs::create_dir_all(scratch).unwrap();
     std::fs::write(scratch.join("episodes.csv"), &seed.log).unwrap();
+    for name in [RUN_FILE, RESOLVED_FILE] {
+        std::fs::copy(seed.dir.join(name), scratch.join(name)).unwrap();
+    }
+    std::fs::write(scratch.join(CHECKPOINT_FILE), &bytes).unwrap();
     let outcome = catch_unwind(AssertUnwindSafe(|| {
-        let Ok(c) = Checkpoint::from_bytes(&bytes) else {
-            return false;
+        let options = ResumeOptions {
+            episodes: Some(34),
+            ..ResumeOptions::default()
         };
-        run_maze(scratch, 34, Some(&c)).is_ok()
+        match Run::resume(scratch, options, &mut Host::new(registry())) {
+            Ok(run) => {
+                let _ = run.execute();
+                true
+            }
+            Err(_) => false,
+        }
     }));
-    let _ = &seed.dir;
     outcome.map_err(|p| {
         p.downcast_ref::<String>()
             .cloned()

@@ -5,6 +5,7 @@ pub mod diag;
 pub mod graph;
 pub mod output;
 pub mod plugin;
+pub mod run;
 pub mod runtime;
 pub mod script;
 
@@ -14,5 +15,6 @@ pub use agent::{
 pub use diag::{Diagnostic, SourceMap, Span};
 pub use graph::Graph;
 pub use plugin::{DylibLoader, PluginError};
+pub use run::{Host, Run, RunReport, RunSettings, StartError};
 pub use runtime::{Outcome, Runtime, RuntimeError};
 pub use script::resolve::{Program, SearchPath};

@@ -6,6 +6,12 @@ use std::path::Path;
 /// Writes `contents` to `path` atomically: into a temporary file in the same folder, synced,
 /// then renamed over `path`. Readers see the old file or the new one, never a mix.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
+    replace_file(path, contents, true)
+}
+
+/// As [`write_atomic`]; `sync: false` leaves durability to the system's write-back (a killed
+/// process still leaves the old file or the new one; a power cut may not).
+pub fn replace_file(path: &Path, contents: &[u8], sync: bool) -> std::io::Result<()> {
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
@@ -13,13 +19,23 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
     let name = path
         .file_name()
         .map_or("out".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    let tmp = dir.join(format!(".{name}{TEMPORARY_MARK}{}", std::process::id()));
     {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(contents)?;
-        f.sync_all()?;
+        if sync {
+            f.sync_all()?;
+        }
     }
     std::fs::rename(&tmp, path)
+}
+
+/// In the name of a temporary file of [`replace_file`] (`.NAME.tmpPID`).
+const TEMPORARY_MARK: &str = ".tmp";
+
+/// Whether `name` is a temporary file [`replace_file`] leaves when its process is killed.
+pub fn is_temporary(name: &str) -> bool {
+    name.starts_with('.') && name.contains(TEMPORARY_MARK)
 }
 
 #[cfg(test)]

@@ -1,20 +1,16 @@
-//! Checkpoint overhead: two tutorial runs with `skyrs run`'s default checkpointing (the same
-//! boundary hook: a NaN check of the learned parameters at every episode boundary, a
-//! checkpoint by wall time, after the first and before the last episode) against the same runs
-//! with no hook at all, side by side in one process, interleaved.
+//! Checkpoint overhead: two tutorial runs as `skyrs run` does them (the engine's `Run`), with its
+//! default checkpointing (a checkpoint by wall time and before the last episode, a NaN check of
+//! the learned parameters before each) against the same runs without checkpoints (no boundary
+//! hook at all), side by side in one process, interleaved.
 //!
 //!     cargo bench -p skyrs-learning --bench checkpoint_overhead
 //!
-//! Both variants write the run's logs into a scratch run directory, as `skyrs run` does. Prints
+//! Both variants write the run's logs and `params.json` into a scratch run directory. Prints
 //! the median of several repeats of each and their ratio (checkpointed / off); the episode logs
 //! of the two must be identical, which the bench checks first.
 
-use skyrs_api::RunInfo;
-use skyrs_framework::runtime::{Cadence, Checkpointer};
-use skyrs_framework::{LoadOptions, NoPlugins, load_agent};
-use std::cell::RefCell;
+use skyrs_framework::run::{Host, Run, RunSettings};
 use std::path::{Path, PathBuf};
-use std::rc::Rc;
 use std::time::Instant;
 
 const SEED: u64 = 1;
@@ -26,43 +22,27 @@ fn registry() -> skyrs_api::Registry {
     registry
 }
 
-/// One run of `agent` for `episodes` in `dir`, with or without checkpoints; returns its wall
-/// time in seconds (the run itself, not the load, which both pay alike).
+/// One run of `agent` for `episodes` in `dir`, as `skyrs run` does it, with or without
+/// checkpoints; returns its wall time in seconds (the run itself, not the load and the run
+/// directory's preparation, which both pay alike).
 fn run(agent: &Path, episodes: u64, dir: &Path, checkpoints: bool) -> f64 {
     let _ = std::fs::remove_dir_all(dir);
-    std::fs::create_dir_all(dir).unwrap();
-    let options = LoadOptions {
-        seed: SEED,
-        ..LoadOptions::default()
-    };
-    let loaded = load_agent(agent, &mut registry(), &mut NoPlugins, &options).expect("loads");
-    let mut runtime = loaded.into_runtime(RunInfo {
-        seed: SEED,
+    let settings = RunSettings {
         episodes: Some(episodes),
-        out_dir: Some(dir.to_path_buf()),
-        greedy: false,
-    });
-    let hook = Rc::new(RefCell::new(Checkpointer::new(
-        dir.to_path_buf(),
-        Cadence::from_count(None),
-        0,
-        Some(episodes),
-    )));
-    let start = Instant::now();
-    if checkpoints {
-        let h = hook.clone();
-        runtime
-            .on_boundary("manager", "episode_start", move |b| {
-                h.borrow_mut().at_boundary(b)
-            })
-            .expect("the agent has a manager");
-        runtime.finish_episode_on_interrupt();
+        ..RunSettings::new(agent, SEED)
+    };
+    let mut run = Run::fresh(settings, Some(dir), &mut Host::new(registry()))
+        .unwrap_or_else(|e| panic!("{}", e.render()));
+    if !checkpoints {
+        run = run.without_checkpoints();
     }
-    runtime.run().expect("runs");
-    hook.borrow_mut().flush().expect("flushes");
+    let start = Instant::now();
+    let report = run.execute();
     let t = start.elapsed().as_secs_f64();
+    report.result.expect("runs");
+    report.flushed.expect("flushes");
     if checkpoints {
-        assert_eq!(hook.borrow().written, Some(episodes - 1), "last checkpoint");
+        assert_eq!(report.checkpoint, Some(episodes - 1), "last checkpoint");
     }
     t
 }

@@ -1,8 +1,8 @@
 //! The tutorial agents learn: mountain car (LFA and wire-fitting) and the structured-FA toy,
 //! for seeds 1..5, run through the engine exactly as `skyrs run` does.
 
-use skyrs_api::{Registry, RunInfo};
-use skyrs_framework::{LoadOptions, NoPlugins, SearchPath, load_agent};
+use skyrs_api::Registry;
+use skyrs_framework::run::{Host, Run, RunSettings};
 use std::path::{Path, PathBuf};
 
 fn repo() -> PathBuf {
@@ -30,16 +30,12 @@ fn run_text(
     let mut registry = Registry::new();
     skyrs_modules_core::register(&mut registry);
     skyrs_learning::register(&mut registry);
-    let options = LoadOptions {
-        search: SearchPath {
-            dirs: vec![repo().join("agents")],
-        },
+    let mut host = Host::new(registry).with_search(vec![repo().join("agents")]);
+    let settings = RunSettings {
+        episodes,
         overrides: overrides.iter().map(|s| s.to_string()).collect(),
-        seed,
+        ..RunSettings::new(repo().join(agent), seed)
     };
-    let path = repo().join(agent);
-    let loaded = load_agent(&path, &mut registry, &mut NoPlugins, &options)
-        .unwrap_or_else(|e| panic!("{}", e.render()));
     let out = std::env::temp_dir().join(format!(
         "skyrs-learning-test-{}-{seed}-{}-{}",
         agent.replace('/', "_"),
@@ -47,15 +43,9 @@ fn run_text(
         std::process::id()
     ));
     let _ = std::fs::remove_dir_all(&out);
-    std::fs::create_dir_all(&out).unwrap();
-    let info = RunInfo {
-        seed,
-        episodes,
-        out_dir: Some(out.clone()),
-        greedy: false,
-    };
-    let mut runtime = loaded.into_runtime(info);
-    runtime.run().unwrap_or_else(|e| panic!("{e}"));
+    let run =
+        Run::fresh(settings, Some(&out), &mut host).unwrap_or_else(|e| panic!("{}", e.render()));
+    run.execute().result.unwrap_or_else(|e| panic!("{e}"));
     let text = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
     let _ = std::fs::remove_dir_all(&out);
     let mut lines = text.lines();

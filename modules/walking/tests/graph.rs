@@ -3,8 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use skyrs_api::{Registry, RunInfo};
-use skyrs_framework::{LoadOptions, NoPlugins, Outcome, load_agent};
+use skyrs_api::Registry;
+use skyrs_framework::Outcome;
+use skyrs_framework::run::{Host, Run, RunSettings};
 use skyrs_humanoid::{EnvConfig, GaitConfig, HumanoidEnv, Model, ScriptedGait, TaskConfig};
 
 fn repo() -> PathBuf {
@@ -18,30 +19,20 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-/// Runs `agent` (under agents/) with `overrides` into `out`; returns the outcome.
+/// Runs `agent` (under agents/) for one episode with `overrides` into `out`, as `skyrs run`
+/// does; returns the outcome.
 fn run_agent(agent: &str, overrides: &[&str], out: &Path) -> Outcome {
     let mut registry = Registry::new();
     skyrs_modules_core::register(&mut registry);
     skyrs_walking::register(&mut registry);
-    let options = LoadOptions {
-        overrides: overrides.iter().map(|s| s.to_string()).collect(),
-        seed: 1,
-        ..LoadOptions::default()
-    };
-    let agent = load_agent(
-        &repo().join("agents").join(agent),
-        &mut registry,
-        &mut NoPlugins,
-        &options,
-    )
-    .unwrap_or_else(|e| panic!("{}", e.render()));
-    let mut runtime = agent.into_runtime(RunInfo {
-        seed: 1,
+    let settings = RunSettings {
         episodes: Some(1),
-        out_dir: Some(out.to_path_buf()),
-        greedy: false,
-    });
-    runtime.run().expect("the agent runs")
+        overrides: overrides.iter().map(|s| s.to_string()).collect(),
+        ..RunSettings::new(repo().join("agents").join(agent), 1)
+    };
+    let run = Run::fresh(settings, Some(out), &mut Host::new(registry))
+        .unwrap_or_else(|e| panic!("{}", e.render()));
+    run.execute().result.expect("the agent runs")
 }
 
 /// episodes.csv's second line as (column, value) pairs.

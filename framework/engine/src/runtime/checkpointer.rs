@@ -1,9 +1,10 @@
 //! Checkpoints of a run as it goes: when to write one, and writing it safely.
 
 use super::checkpoint::{CHECKPOINT_FILE, Cadence, Checkpoint, Params};
-use super::executor::{Boundary, RuntimeError};
-use skyrs_api::ModuleError;
-use std::path::{Path, PathBuf};
+use super::error::RuntimeError;
+use super::executor::Boundary;
+use crate::output::replace_file;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 /// The boundary hook of `skyrs run`: checks learned parameters for NaN at every episode
@@ -33,25 +34,6 @@ pub struct Checkpointer {
 const SYNC_INTERVAL: Duration = Duration::from_secs(2);
 /// How long a run must have lasted for its last checkpoint to be synced at the end.
 const SYNC_AT_END_AFTER: Duration = Duration::from_secs(10);
-
-/// Replaces `path` by `contents` through a temporary file and a rename, so that a reader (or a
-/// resumed run) sees the old file or the new one, never a mix; `sync` also makes it durable.
-fn replace_file(path: &Path, contents: &[u8], sync: bool) -> std::io::Result<()> {
-    use std::io::Write;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map_or("out".into(), |n| n.to_string_lossy());
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(contents)?;
-        if sync {
-            f.sync_all()?;
-        }
-    }
-    std::fs::rename(&tmp, path)
-}
 
 impl Checkpointer {
     /// For a run in `dir` that starts at `first_episode` and ends after `total` episodes.
@@ -108,33 +90,29 @@ impl Checkpointer {
             // costs as much as an episode of a fast task), so no checkpoint holds NaN.
             let params = Params::capture(b.modules());
             if let Some(m) = params.first_non_finite() {
-                return Err(RuntimeError {
+                return Err(RuntimeError::Diverged {
                     module: m.to_string(),
                     port: "parameters".into(),
-                    error: ModuleError::diverged(format!(
+                    message: format!(
                         "its learned parameters hold NaN or infinity after episode {}",
                         episode - 1
-                    )),
+                    ),
                 });
             }
             let checkpoint = Checkpoint::capture(episode, b.modules());
-            self.write(&checkpoint).map_err(|e| RuntimeError {
-                module: "checkpoint".into(),
-                port: "write".into(),
-                error: ModuleError::new(e),
-            })?;
+            self.write(&checkpoint)?;
         }
         Ok(())
     }
 
-    fn write(&mut self, checkpoint: &Checkpoint) -> Result<(), String> {
+    fn write(&mut self, checkpoint: &Checkpoint) -> Result<(), RuntimeError> {
         let path = self.dir.join(CHECKPOINT_FILE);
         // Write-then-rename survives a killed process either way; syncing (which takes
         // milliseconds, longer than a maze episode) is what survives a power cut, so it is
         // done at most every SYNC_INTERVAL and at the end of a long run (`flush`).
         let sync = self.last_sync.is_none_or(|t| t.elapsed() >= SYNC_INTERVAL);
         replace_file(&path, &checkpoint.to_bytes(), sync)
-            .map_err(|e| format!("cannot write `{}`: {e}", path.display()))?;
+            .map_err(|error| RuntimeError::CheckpointWrite { path, error })?;
         if sync {
             self.last_sync = Some(Instant::now());
         }
@@ -150,14 +128,14 @@ impl Checkpointer {
     /// checkpoint is left to the system's write-back. A process that is killed loses nothing
     /// either way; a power cut within seconds of the end may leave the previous checkpoint or a
     /// damaged one, which the checksum tells from a good one.
-    pub fn flush(&mut self) -> Result<(), String> {
+    pub fn flush(&mut self) -> Result<(), RuntimeError> {
         if !self.unsynced || self.started.elapsed() < SYNC_AT_END_AFTER {
             return Ok(());
         }
         let path = self.dir.join(CHECKPOINT_FILE);
         std::fs::File::open(&path)
             .and_then(|f| f.sync_all())
-            .map_err(|e| format!("cannot sync `{}`: {e}", path.display()))?;
+            .map_err(|error| RuntimeError::CheckpointWrite { path, error })?;
         self.unsynced = false;
         Ok(())
     }

@@ -13,31 +13,12 @@
 //!   signal (the learning manager's `episode_start`) is delivered, with every module idle: the
 //!   moment a checkpoint is taken (docs/reliability.md).
 
+use super::error::RuntimeError;
 use super::plan::Plan;
 use skyrs_api::{Context, Module, ModuleError, PortKind, Progress, RunInfo, Value};
 use std::collections::VecDeque;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-
-/// A handler failed: which module, at which port, and why.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RuntimeError {
-    pub module: String,
-    pub port: String,
-    pub error: ModuleError,
-}
-
-impl std::fmt::Display for RuntimeError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "module `{}` failed in `{}`: {}",
-            self.module, self.port, self.error
-        )
-    }
-}
-
-impl std::error::Error for RuntimeError {}
 
 /// How a run ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -57,6 +38,8 @@ struct State {
     info: RunInfo,
     delivered: u64,
     on_progress: Option<Box<dyn FnMut(Progress)>>,
+    /// The callee (global port) of a re-entrant call, which ends the run.
+    reentered: Option<u32>,
 }
 
 /// The moment just before a boundary event is delivered: every handler has returned, so every
@@ -113,6 +96,7 @@ impl Runtime {
                 info,
                 delivered: 0,
                 on_progress: None,
+                reentered: None,
             },
             interrupt: Arc::new(AtomicBool::new(false)),
             boundary: None,
@@ -266,16 +250,17 @@ impl Runtime {
                 ctx.base = base as usize;
                 let result = module.on_signal(p, &value, &mut ctx);
                 ctx.modules[m] = Some(module);
+                let port = plan.port_names[m][p];
                 if let Err(error) = result {
-                    return Err(RuntimeError {
-                        module: plan.names[m].clone(),
-                        port: plan.port_names[m][p].to_string(),
-                        error,
-                    });
+                    return Err(reentered(plan, ctx.state, m, port)
+                        .unwrap_or_else(|| RuntimeError::handler(&plan.names[m], port, error)));
                 }
                 if ctx.state.stop {
                     ctx.state.queue.clear();
-                    return Ok(Outcome::Stopped);
+                    return match reentered(plan, ctx.state, m, port) {
+                        Some(e) => Err(e),
+                        None => Ok(Outcome::Stopped),
+                    };
                 }
             }
             forget_if_scalar(value);
@@ -311,12 +296,21 @@ impl Runtime {
             },
         );
         self.modules[m] = Some(module);
-        result.map_err(|error| RuntimeError {
-            module: self.plan.names[m].clone(),
-            port: what.to_string(),
-            error,
-        })
+        if let Some(e) = reentered(&self.plan, &mut self.state, m, what) {
+            return Err(e);
+        }
+        result.map_err(|error| RuntimeError::handler(&self.plan.names[m], what, error))
     }
+}
+
+/// The error of module `m`'s handler at `port` if it made a re-entrant call.
+fn reentered(plan: &Plan, state: &mut State, m: usize, port: &str) -> Option<RuntimeError> {
+    let callee = state.reentered.take()?;
+    Some(RuntimeError::ReEntrant {
+        module: plan.names[m].clone(),
+        port: port.to_string(),
+        callee: plan.port_label(callee as usize),
+    })
 }
 
 /// Drops `value` without the out-of-line drop glue when it owns nothing (most events carry
@@ -400,6 +394,8 @@ impl Context for Ctx<'_> {
         let (m, p) = self.plan.owner[callee as usize];
         let (m, p) = (m as usize, p as usize);
         let Some(mut module) = self.modules[m].take() else {
+            self.state.reentered.get_or_insert(callee);
+            self.state.stop = true;
             return Err(ModuleError::new(format!(
                 "re-entrant call into `{}` while it is running",
                 self.plan.port_label(callee as usize)

@@ -2,6 +2,7 @@
 
 pub mod checkpoint;
 pub mod checkpointer;
+pub mod error;
 pub mod executor;
 pub mod plan;
 
@@ -10,5 +11,6 @@ pub use checkpoint::{
     CheckpointError, Params,
 };
 pub use checkpointer::Checkpointer;
-pub use executor::{Boundary, Outcome, Runtime, RuntimeError};
+pub use error::RuntimeError;
+pub use executor::{Boundary, Outcome, Runtime};
 pub use plan::Plan;
