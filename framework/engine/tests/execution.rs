@@ -415,3 +415,67 @@ fn a_failing_handler_names_module_and_port_and_still_finishes() {
     .unwrap_err();
     assert_eq!(err, "module `f` failed in `in`: boom");
 }
+
+/// A call the builder would reject (a module calling its own function), put into the graph by
+/// hand: the executor still keeps the running module out of reach, and the re-entrant call
+/// ends the run although the caller ignores its failure.
+#[test]
+fn a_re_entrant_call_ends_the_run_even_if_the_caller_ignores_it() {
+    use skyrs_framework::Runtime;
+    use skyrs_framework::graph::Edge;
+    use skyrs_framework::runtime::{Plan, RuntimeError};
+    let mut r = Registry::new();
+    r.register(
+        ModuleSpec {
+            type_name: "Both",
+            doc: "calls and provides",
+            ports: vec![
+                PortSpec::fn_out("f", PortType::Int, PortType::Int, ""),
+                PortSpec::fn_in("g", PortType::Int, PortType::Int, ""),
+            ],
+            config: vec![],
+        },
+        |a| {
+            let mut m = scripted(a);
+            m.on_start = |_, ctx| {
+                let _ = ctx.call(1, &Value::Int(0));
+            };
+            Ok(Box::new(m))
+        },
+    )
+    .unwrap();
+    let mut agent = load_agent_text(
+        Path::new("test.agent"),
+        "module Both x\n",
+        &mut r,
+        &mut NoPlugins,
+        &LoadOptions::default(),
+    )
+    .map_err(|f| f.render())
+    .unwrap();
+    let g = &mut agent.graph;
+    let x = g.node_by_name("x").unwrap();
+    let span = g.graph[x].span;
+    g.graph.add_edge(
+        x,
+        x,
+        Edge {
+            from_port: 0,
+            to_port: 1,
+            span,
+        },
+    );
+    let plan = Plan::new(&agent.graph);
+    let err = Runtime::new(plan, agent.instances, RunInfo::default())
+        .run()
+        .unwrap_err();
+    assert!(
+        matches!(&err, RuntimeError::ReEntrant { module, port, callee }
+            if module == "x" && port == "start" && callee == "x.f"),
+        "{err:?}"
+    );
+    assert_eq!(
+        err.to_string(),
+        "module `x` failed in `start`: re-entrant call into `x.f` while it is running"
+    );
+}

@@ -5,8 +5,8 @@
 //!   connection (script) order; each handler runs to completion before the next begins. Events
 //!   emitted by a handler are delivered after all events already queued.
 //! - A module is taken out of its place while it runs, so a function call that would reach it
-//!   again is reported as an error instead of aliasing it (the graph builder already rejects
-//!   call cycles, so this is a second line of defence).
+//!   again fails instead of aliasing it, and ends the run ([`RuntimeError::ReEntrant`]; the
+//!   graph builder already rejects call cycles, so this is a second line of defence).
 //! - The run ends when the queue is empty, a module asks to stop, a handler fails, or the
 //!   interrupt flag is raised; every module's `finish` runs in all those cases.
 //! - A boundary hook ([`Runtime::on_boundary`]) is called just before an event of one chosen
@@ -250,14 +250,14 @@ impl Runtime {
                 ctx.base = base as usize;
                 let result = module.on_signal(p, &value, &mut ctx);
                 ctx.modules[m] = Some(module);
-                let port = plan.port_names[m][p];
                 if let Err(error) = result {
+                    let port = plan.port_names[m][p];
                     return Err(reentered(plan, ctx.state, m, port)
                         .unwrap_or_else(|| RuntimeError::handler(&plan.names[m], port, error)));
                 }
                 if ctx.state.stop {
                     ctx.state.queue.clear();
-                    return match reentered(plan, ctx.state, m, port) {
+                    return match reentered(plan, ctx.state, m, plan.port_names[m][p]) {
                         Some(e) => Err(e),
                         None => Ok(Outcome::Stopped),
                     };
