@@ -357,7 +357,8 @@ fn run_endings(agents: &[AgentRuns], returns: &[Vec<Vec<f64>>]) -> String {
     let most_runs = agents.iter().map(|a| a.runs.len()).max().unwrap_or(0);
     let mut out = format!(
         "\n## Where each run ends\n\nMean return over each run's last {ENDING} episodes (in \
-         brackets, how many distinct returns they had).\n\n| agent | last episodes |"
+         brackets, how many distinct returns they had), and, where the task reports one, their \
+         mean distance.\n\n| agent | last episodes |"
     );
     for r in 0..most_runs {
         let _ = write!(out, " run {r} |");
@@ -385,6 +386,22 @@ fn run_endings(agents: &[AgentRuns], returns: &[Vec<Vec<f64>>]) -> String {
         }
         out.push_str(&" – |".repeat(most_runs - returns.len()));
         out.push('\n');
+        // Where the task reports a distance: how far each run's last episodes went.
+        let distances = agent.column("distance");
+        if distances.iter().any(|d| !d.is_empty()) {
+            let _ = write!(out, "| {} | {span}, mean distance |", agent.name);
+            for d in &distances {
+                let last = &d[d.len().saturating_sub(ENDING)..];
+                if last.is_empty() {
+                    out.push_str(" – |");
+                } else {
+                    let mean = last.iter().sum::<f64>() / last.len() as f64;
+                    let _ = write!(out, " {mean:.2} m |");
+                }
+            }
+            out.push_str(&" – |".repeat(most_runs - distances.len()));
+            out.push('\n');
+        }
     }
     out
 }
