@@ -29,13 +29,43 @@
 //!
 //! `#[derive(Ports)]` numbers the ports by their position, names each after its variant in
 //! snake case (`EpisodeStart` is `episode_start`; `name = "..."` overrides it), documents it
-//! with its `///` comment and refuses two ports of one name. The attribute is
+//! with its `///` comment and refuses two ports of one name and kind (a signal and an out may
+//! share a name, as a connection picks the port whose kind fits its other end). The attribute is
 //! `#[port(KIND, TYPE [, required] [, many | max = N] [, name = "..."])]` with KIND one of
 //! `signal`, `slot`, `out`, `input`, `fn_out`, `fn_in`, and TYPE a [`PortType`] variant
 //! (`Vector`, `Object("...")`) or any expression of type `PortType`; a function port's type is
 //! `ARG -> RESULT`. `many` lets a sink take any number of links, read by index (a list port).
 //! The derive also implements `Clone`, `Copy`, `Debug`, `PartialEq` and `Eq`; do not derive
 //! them as well.
+//!
+//! ```
+//! # use skyrs_api::{PortKind, Ports};
+//! /// A slot and a signal of one name, as a filter that passes values on.
+//! #[derive(Ports)]
+//! enum Port {
+//!     /// a value to filter
+//!     #[port(slot, Real)]
+//!     Value,
+//!     /// the filtered value
+//!     #[port(signal, Real, name = "value")]
+//!     Filtered,
+//! }
+//! let specs = Port::specs();
+//! assert_eq!((specs[1].name, specs[1].kind), ("value", PortKind::Signal));
+//! ```
+//!
+//! ```compile_fail
+//! /// Two slots of one name could not be told apart in a script.
+//! #[derive(skyrs_api::Ports)]
+//! enum Port {
+//!     /// one
+//!     #[port(slot, Real)]
+//!     Value,
+//!     /// another
+//!     #[port(slot, Int, name = "value")]
+//!     Other,
+//! }
+//! ```
 //!
 //! `#[derive(ModuleConfig)]` makes one config key per field, named after it, typed by the
 //! field's Rust type ([`ConfigField`]), documented by its `///` comment, with

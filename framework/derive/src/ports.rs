@@ -134,7 +134,7 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
     let mut specs = Vec::new();
     let mut names = Vec::new();
     let mut variants = Vec::new();
-    let mut seen: Vec<(String, proc_macro2::Span)> = Vec::new();
+    let mut seen: Vec<(String, String, proc_macro2::Span)> = Vec::new();
     for v in &data.variants {
         if !v.fields.is_empty() || v.discriminant.is_some() {
             return Err(syn::Error::new(
@@ -161,13 +161,21 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
             .name
             .as_ref()
             .map_or_else(|| snake_case(&v.ident.to_string()), LitStr::value);
-        if let Some((_, first)) = seen.iter().find(|(n, _)| *n == port_name) {
-            let mut e =
-                syn::Error::new(v.ident.span(), format!("a second port named `{port_name}`"));
+        // A signal and an out may share a name (a connection picks the port whose kind fits
+        // the other end); two ports of one name and one kind could not be told apart.
+        let kind_word = attr.kind.to_string();
+        if let Some((_, _, first)) = seen
+            .iter()
+            .find(|(n, k, _)| *n == port_name && *k == kind_word)
+        {
+            let mut e = syn::Error::new(
+                v.ident.span(),
+                format!("a second {kind_word} port named `{port_name}`"),
+            );
             e.combine(syn::Error::new(*first, "the first one"));
             return Err(e);
         }
-        seen.push((port_name.clone(), v.ident.span()));
+        seen.push((port_name.clone(), kind_word, v.ident.span()));
         let kind = &attr.kind;
         let ctor = if kind == "input" {
             format_ident!("input")
