@@ -26,6 +26,7 @@ pub fn build_with_defaults(
 }
 
 type CallHandler = Box<dyn FnMut(usize, &Value) -> Result<Value, ModuleError>>;
+type CallAtHandler = Box<dyn FnMut(usize, usize, &Value) -> Result<Value, ModuleError>>;
 
 pub struct TestContext {
     /// `(signal port, value)` in emission order.
@@ -34,9 +35,15 @@ pub struct TestContext {
     pub published: HashMap<usize, Value>,
     /// Values served on input ports (one connection each).
     pub inputs: HashMap<usize, Value>,
+    /// Values served on list inputs (`many`), one per link: `input_at(port, link)` is the
+    /// `link`-th, `connections(port)` their number. A port here is not looked up in `inputs`.
+    pub list_inputs: HashMap<usize, Vec<Value>>,
     pub info: RunInfo,
     pub stopped: bool,
     call: Option<CallHandler>,
+    call_at: Option<CallAtHandler>,
+    /// Links of the function inputs `on_call_at` serves.
+    fn_links: HashMap<usize, usize>,
     name: String,
 }
 
@@ -52,9 +59,12 @@ impl TestContext {
             emitted: Vec::new(),
             published: HashMap::new(),
             inputs: HashMap::new(),
+            list_inputs: HashMap::new(),
             info: RunInfo::default(),
             stopped: false,
             call: None,
+            call_at: None,
+            fn_links: HashMap::new(),
             name: "test".into(),
         }
     }
@@ -65,6 +75,19 @@ impl TestContext {
         f: impl FnMut(usize, &Value) -> Result<Value, ModuleError> + 'static,
     ) -> Self {
         self.call = Some(Box::new(f));
+        self
+    }
+
+    /// Answers `ctx.call_at(input, link, arg)` (and `ctx.call`, link 0) with
+    /// `f(input, link, arg)`, for function list ports: `links` gives each such input its
+    /// number of links, which `connections` reports and `call_at` checks.
+    pub fn on_call_at(
+        mut self,
+        links: &[(usize, usize)],
+        f: impl FnMut(usize, usize, &Value) -> Result<Value, ModuleError> + 'static,
+    ) -> Self {
+        self.fn_links.extend(links.iter().copied());
+        self.call_at = Some(Box::new(f));
         self
     }
 
@@ -85,16 +108,51 @@ impl Context for TestContext {
         self.published.entry(out).or_default()
     }
     fn input_at(&self, input: usize, connection: usize) -> Option<&Value> {
-        (connection == 0).then(|| self.inputs.get(&input)).flatten()
+        match self.list_inputs.get(&input) {
+            Some(links) => links.get(connection),
+            None => (connection == 0).then(|| self.inputs.get(&input)).flatten(),
+        }
     }
     fn connections(&self, port: usize) -> usize {
-        usize::from(self.inputs.contains_key(&port) || self.call.is_some())
+        if let Some(links) = self.list_inputs.get(&port) {
+            return links.len();
+        }
+        if let Some(&n) = self.fn_links.get(&port) {
+            return n;
+        }
+        usize::from(
+            self.inputs.contains_key(&port) || self.call.is_some() || self.call_at.is_some(),
+        )
     }
     fn call(&mut self, input: usize, arg: &Value) -> Result<Value, ModuleError> {
-        match &mut self.call {
-            Some(f) => f(input, arg),
-            None => Err(ModuleError::new("TestContext: no call handler set")),
+        match (&mut self.call, &self.call_at) {
+            (Some(f), _) => f(input, arg),
+            (None, Some(_)) => self.call_at(input, 0, arg),
+            (None, None) => Err(ModuleError::new("TestContext: no call handler set")),
         }
+    }
+    fn call_at(
+        &mut self,
+        input: usize,
+        connection: usize,
+        arg: &Value,
+    ) -> Result<Value, ModuleError> {
+        if self.call_at.is_none() {
+            return match connection {
+                0 => self.call(input, arg),
+                _ => Err(ModuleError::new(format!(
+                    "TestContext: no call_at handler set for link {connection} of input {input}"
+                ))),
+            };
+        }
+        let links = self.fn_links.get(&input).copied().unwrap_or(1);
+        if connection >= links {
+            return Err(ModuleError::new(format!(
+                "function input {input} has no link {connection} ({links} links)"
+            )));
+        }
+        let f = self.call_at.as_mut().expect("checked above");
+        f(input, connection, arg)
     }
     fn stop_run(&mut self) {
         self.stopped = true;
