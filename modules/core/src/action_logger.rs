@@ -3,56 +3,42 @@
 
 use crate::csv_file::CsvFile;
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, ConfigType, ConfigValue, Context, Module, ModuleError,
-    ModuleSpec, PortSpec, PortType, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
+    Ports, Value,
 };
 
-const ROW: usize = 0;
-const COLUMNS: usize = 1;
-const EPISODE: usize = 2;
+#[derive(Ports)]
+enum Port {
+    /// write a line now (e.g. on the learner's action signal)
+    #[port(slot, Any, required)]
+    Row,
+    /// values to write; connect as many outputs as needed
+    #[port(input, Any, many)]
+    Columns,
+    /// the episode number, written first
+    #[port(input, Int)]
+    Episode,
+}
+
+#[derive(ModuleConfig, serde::Deserialize)]
+struct Cfg {
+    /// file name inside the run directory
+    #[config(default = "actions.csv")]
+    file: String,
+    /// column names, one per connected column (default col1, col2, ...)
+    #[config(default = Vec::new())]
+    names: Vec<String>,
+}
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "ActionLogger",
-        doc: "Writes a CSV line per `row` event: the episode (if connected) and the value of every output connected to `columns`, in connection order.",
-        ports: vec![
-            PortSpec::slot(
-                "row",
-                PortType::Any,
-                "write a line now (e.g. on the learner's action signal)",
-            )
-            .required(),
-            PortSpec::input(
-                "columns",
-                PortType::Any,
-                "values to write; connect as many outputs as needed",
-            )
-            .max_connections(None),
-            PortSpec::input(
-                "episode",
-                PortType::Int,
-                "the episode number, written first",
-            ),
-        ],
-        config: vec![
-            ConfigKey::str("file", "actions.csv", "file name inside the run directory"),
-            ConfigKey::new(
-                "names",
-                ConfigType::StrList,
-                ConfigValue::List(vec![]),
-                "column names, one per connected column (default col1, col2, ...)",
-            ),
-        ],
-    }
+    ModuleSpec::declare::<Port, Cfg>(
+        "ActionLogger",
+        "Writes a CSV line per `row` event: the episode (if connected) and the value of every output connected to `columns`, in connection order.",
+    )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    #[derive(serde::Deserialize)]
-    struct Cfg {
-        file: String,
-        names: Vec<String>,
-    }
-    let cfg: Cfg = args.config.deserialize()?;
+    let cfg = Cfg::from_config(args.config)?;
     skyrs_api::check_run_file_name(&cfg.file).map_err(|e| ConfigError::at("file", e))?;
     Ok(Box::new(ActionLogger {
         file: cfg.file,
@@ -72,7 +58,7 @@ pub struct ActionLogger {
 
 impl Module for ActionLogger {
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        let n = ctx.connections(COLUMNS);
+        let n = ctx.links(Port::Columns);
         if !self.names.is_empty() && self.names.len() != n {
             return Err(ModuleError::new(format!(
                 "{} column names for {n} connected columns",
@@ -90,7 +76,7 @@ impl Module for ActionLogger {
         let mut csv = CsvFile::create(&path)?;
         let line = csv.line();
         let mut header: Vec<String> = Vec::new();
-        if ctx.is_connected(EPISODE) {
+        if ctx.is_linked(Port::Episode) {
             header.push("episode".into());
         }
         for i in 0..n {
@@ -113,22 +99,22 @@ impl Module for ActionLogger {
         _: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        debug_assert_eq!(slot, ROW);
+        debug_assert_eq!(slot, Port::Row.index());
         let Some(csv) = &mut self.csv else {
             return Ok(());
         };
         let line = csv.line();
         let mut first = true;
-        if let Some(ep) = ctx.input(EPISODE) {
+        if let Some(ep) = ctx.get(Port::Episode) {
             ep.write_field(line);
             first = false;
         }
-        for i in 0..ctx.connections(COLUMNS) {
+        for i in 0..ctx.links(Port::Columns) {
             if !first {
                 line.push(',');
             }
             first = false;
-            if let Some(v) = ctx.input_at(COLUMNS, i) {
+            if let Some(v) = ctx.get_at(Port::Columns, i) {
                 v.write_field(line);
             }
         }

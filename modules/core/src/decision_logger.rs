@@ -12,73 +12,58 @@
 use crate::csv_file::CsvFile;
 use serde_json::{Map, Value as Json};
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, ConfigValue, Context, Module, ModuleError, ModuleSpec,
-    PortSpec, PortType, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
+    Ports, Value, expect,
 };
 
-const DECISION: usize = 0;
-const REWARD: usize = 1;
-const END_OF_EPISODE: usize = 2;
-const EPISODE_START: usize = 3;
-const CONTEXT: usize = 4;
+#[derive(Ports)]
+enum Port {
+    /// a decision was made (connect a learner's `decision`)
+    #[port(slot, Text, required)]
+    Decision,
+    /// reward of the running action (summed until the next decision; connect the task's `reward`)
+    #[port(slot, Real)]
+    Reward,
+    /// the episode ended (true: terminal, false: cut off); writes its last decision
+    #[port(slot, Bool)]
+    EndOfEpisode,
+    /// an episode starts; its number is the payload (connect the manager's `episode_start`)
+    #[port(slot, Int, required)]
+    EpisodeStart,
+    /// numbers copied into each line when the decision is made (e.g. the task's `report`: time, distance)
+    #[port(input, Record)]
+    Context,
+}
+
+#[derive(ModuleConfig, serde::Deserialize)]
+struct Cfg {
+    /// file name inside the run directory
+    #[config(default = "decisions.jsonl")]
+    file: String,
+    /// log the episodes whose number is a multiple of this (1: every episode)
+    #[config(default = 1)]
+    every: i64,
+}
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "DecisionLogger",
-        doc: "Writes one JSON line per decision of a learner (connect its `decision` signal): the episode, the decision's number, the fields of `context` when it was made, the learner's record (state, action, value, tau, alternatives with values and probabilities), the reward summed over the action and `end` (\"terminal\" or \"cut off\") on an episode's last decision. Read it with `skyrs decisions RUN_DIR`.",
-        ports: vec![
-            PortSpec::slot(
-                "decision",
-                PortType::Text,
-                "a decision was made (connect a learner's `decision`)",
-            )
-            .required(),
-            PortSpec::slot(
-                "reward",
-                PortType::Real,
-                "reward of the running action (summed until the next decision; connect the task's `reward`)",
-            ),
-            PortSpec::slot(
-                "end_of_episode",
-                PortType::Bool,
-                "the episode ended (true: terminal, false: cut off); writes its last decision",
-            ),
-            PortSpec::slot(
-                "episode_start",
-                PortType::Int,
-                "an episode starts; its number is the payload (connect the manager's `episode_start`)",
-            )
-            .required(),
-            PortSpec::input(
-                "context",
-                PortType::Record,
-                "numbers copied into each line when the decision is made (e.g. the task's `report`: time, distance)",
-            ),
-        ],
-        config: vec![
-            ConfigKey::str("file", "decisions.jsonl", "file name inside the run directory"),
-            ConfigKey::int(
-                "every",
-                1,
-                "log the episodes whose number is a multiple of this (1: every episode)",
-            ),
-        ],
-    }
+    ModuleSpec::declare::<Port, Cfg>(
+        "DecisionLogger",
+        "Writes one JSON line per decision of a learner (connect its `decision` signal): the episode, the decision's number, the fields of `context` when it was made, the learner's record (state, action, value, tau, alternatives with values and probabilities), the reward summed over the action and `end` (\"terminal\" or \"cut off\") on an episode's last decision. Read it with `skyrs decisions RUN_DIR`.",
+    )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let file = match args.config.get("file") {
-        Some(ConfigValue::Str(s)) if !s.is_empty() => s.clone(),
-        _ => return Err(ConfigError::at("file", "must be a non-empty file name")),
-    };
-    skyrs_api::check_run_file_name(&file).map_err(|e| ConfigError::at("file", e))?;
-    let every = match args.config.get("every") {
-        Some(ConfigValue::Int(n)) if *n >= 1 => *n as u64,
-        _ => return Err(ConfigError::at("every", "must be an integer >= 1")),
-    };
+    let cfg = Cfg::from_config(args.config)?;
+    if cfg.file.is_empty() {
+        return Err(ConfigError::at("file", "must be a non-empty file name"));
+    }
+    skyrs_api::check_run_file_name(&cfg.file).map_err(|e| ConfigError::at("file", e))?;
+    if cfg.every < 1 {
+        return Err(ConfigError::at("every", "must be an integer >= 1"));
+    }
     Ok(Box::new(DecisionLogger {
-        file,
-        every,
+        file: cfg.file,
+        every: cfg.every as u64,
         file_out: None,
         resume_len: None,
         pending: None,
@@ -149,31 +134,29 @@ impl Module for DecisionLogger {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            EPISODE_START => {
+        match Port::of(slot)? {
+            Port::EpisodeStart => {
                 self.flush(None)?;
                 self.episode = value.as_int().unwrap_or(0);
                 self.decision = 0;
                 self.ended = false;
             }
-            DECISION if self.ended => {}
-            DECISION => {
+            Port::Decision if self.ended => {}
+            Port::Decision => {
                 self.flush(None)?;
                 self.decision += 1;
                 self.reward = 0.0;
                 if !self.logged(self.episode) {
                     return Ok(());
                 }
-                let text = value
-                    .as_text()
-                    .ok_or_else(|| ModuleError::bad_value("decision", value))?;
+                let text: &str = expect(Port::Decision, value)?;
                 let record: Map<String, Json> = serde_json::from_str(text).map_err(|e| {
                     ModuleError::new(format!("`decision` is not a JSON object: {e}"))
                 })?;
                 let mut line = Map::new();
                 line.insert("episode".into(), Json::from(self.episode));
                 line.insert("decision".into(), Json::from(self.decision));
-                if let Some(fields) = ctx.input(CONTEXT).and_then(Value::as_record) {
+                if let Some(fields) = ctx.get(Port::Context).and_then(Value::as_record) {
                     for (k, v) in fields {
                         line.insert(k.clone(), Json::from(*v));
                     }
@@ -181,12 +164,11 @@ impl Module for DecisionLogger {
                 line.extend(record);
                 self.pending = Some(line);
             }
-            REWARD => {
-                self.reward += value
-                    .as_real()
-                    .ok_or_else(|| ModuleError::bad_value("reward", value))?;
+            Port::Reward => {
+                let reward: f64 = expect(Port::Reward, value)?;
+                self.reward += reward;
             }
-            END_OF_EPISODE => {
+            Port::EndOfEpisode => {
                 let end = if value.as_bool() == Some(true) {
                     "terminal"
                 } else {
@@ -195,7 +177,7 @@ impl Module for DecisionLogger {
                 self.flush(Some(end))?;
                 self.ended = true;
             }
-            _ => return Err(ModuleError::bad_value("?", value)),
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }

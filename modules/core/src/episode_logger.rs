@@ -3,66 +3,49 @@
 
 use crate::csv_file::CsvFile;
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleSpec, PortSpec,
-    PortType, Progress, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
+    Ports, Progress, Value, expect,
 };
 use std::fmt::Write;
 
-const EPISODE_END: usize = 0;
-const RETURN: usize = 1;
-const STEPS: usize = 2;
-const REPORT: usize = 3;
-const EPISODES: usize = 4;
+#[derive(Ports)]
+enum Port {
+    /// write the line of this episode (connect the manager's episode_end)
+    #[port(slot, Int, required)]
+    EpisodeEnd,
+    /// the episode's return (e.g. RewardAccumulator.sum)
+    #[port(input, Real, required)]
+    Return,
+    /// the episode's length in actions (e.g. RewardAccumulator.count)
+    #[port(input, Int)]
+    Steps,
+    /// further columns reported by the task (distance, fell, ...)
+    #[port(input, Record)]
+    Report,
+    /// total episode count, for the progress display
+    #[port(input, Int)]
+    Episodes,
+}
+
+#[derive(ModuleConfig, serde::Deserialize)]
+struct Cfg {
+    /// file name inside the run directory
+    #[config(default = "episodes.csv")]
+    file: String,
+}
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "EpisodeLogger",
-        doc: "Writes one CSV line per episode into the run directory: episode, return, steps, then every field of the task's report not named like one of these.",
-        ports: vec![
-            PortSpec::slot(
-                "episode_end",
-                PortType::Int,
-                "write the line of this episode (connect the manager's episode_end)",
-            )
-            .required(),
-            PortSpec::input(
-                "return",
-                PortType::Real,
-                "the episode's return (e.g. RewardAccumulator.sum)",
-            )
-            .required(),
-            PortSpec::input(
-                "steps",
-                PortType::Int,
-                "the episode's length in actions (e.g. RewardAccumulator.count)",
-            ),
-            PortSpec::input(
-                "report",
-                PortType::Record,
-                "further columns reported by the task (distance, fell, ...)",
-            ),
-            PortSpec::input(
-                "episodes",
-                PortType::Int,
-                "total episode count, for the progress display",
-            ),
-        ],
-        config: vec![ConfigKey::str(
-            "file",
-            "episodes.csv",
-            "file name inside the run directory",
-        )],
-    }
+    ModuleSpec::declare::<Port, Cfg>(
+        "EpisodeLogger",
+        "Writes one CSV line per episode into the run directory: episode, return, steps, then every field of the task's report not named like one of these.",
+    )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let file = match args.config.get("file") {
-        Some(skyrs_api::ConfigValue::Str(s)) => s.clone(),
-        _ => return Err(ConfigError::at("file", "must be a non-empty file name")),
-    };
-    skyrs_api::check_run_file_name(&file).map_err(|e| ConfigError::at("file", e))?;
+    let cfg = Cfg::from_config(args.config)?;
+    skyrs_api::check_run_file_name(&cfg.file).map_err(|e| ConfigError::at("file", e))?;
     Ok(Box::new(EpisodeLogger {
-        file_name: file,
+        file_name: cfg.file,
         csv: None,
         header_written: false,
         rows: 0,
@@ -112,23 +95,21 @@ impl Module for EpisodeLogger {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        debug_assert_eq!(slot, EPISODE_END);
-        let episode = value
-            .as_int()
-            .ok_or_else(|| ModuleError::bad_value("episode_end", value))?;
+        debug_assert_eq!(slot, Port::EpisodeEnd.index());
+        let episode: i64 = expect(Port::EpisodeEnd, value)?;
         let ret = ctx
-            .input(RETURN)
+            .get(Port::Return)
             .and_then(Value::as_real)
             .unwrap_or(f64::NAN);
-        let steps = ctx.input(STEPS).and_then(Value::as_int);
+        let steps = ctx.get(Port::Steps).and_then(Value::as_int);
         let report = ctx
-            .input(REPORT)
+            .get(Port::Report)
             .and_then(Value::as_record)
             .cloned()
             .unwrap_or_default();
         self.rows += 1;
         let total = ctx
-            .input(EPISODES)
+            .get(Port::Episodes)
             .and_then(Value::as_int)
             .map(|n| n as u64);
         ctx.progress(Progress {

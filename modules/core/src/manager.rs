@@ -6,58 +6,45 @@
 //! handler of the next `episode_start`.
 
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleSpec, PortSpec,
-    PortType, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
+    Ports, Value,
 };
 
-const EPISODE_START: usize = 0;
-const EPISODE_END: usize = 1;
-const RUN_END: usize = 2;
-const END_OF_EPISODE: usize = 3;
-const EPISODE: usize = 4;
+#[derive(Ports)]
+enum Port {
+    /// an episode begins; payload: its number, from 0
+    #[port(signal, Int)]
+    EpisodeStart,
+    /// an episode ended; payload: its number
+    #[port(signal, Int)]
+    EpisodeEnd,
+    /// the last episode ended
+    #[port(signal, Unit)]
+    RunEnd,
+    /// the task ended the episode (payload: reached a terminal state)
+    #[port(slot, Bool, required)]
+    EndOfEpisode,
+    /// number of the current episode (episodes done so far)
+    #[port(out, Int)]
+    Episode,
+}
+
+#[derive(ModuleConfig, serde::Deserialize)]
+struct Cfg {
+    /// how many episodes to run (`--episodes` overrides)
+    #[config(default = 100)]
+    episodes: i64,
+}
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "LearningManager",
-        doc: "Runs `episodes` episodes: episode_start(n) → (task) end_of_episode → episode_end(n) → episode_start(n+1) ...",
-        ports: vec![
-            PortSpec::signal(
-                "episode_start",
-                PortType::Int,
-                "an episode begins; payload: its number, from 0",
-            ),
-            PortSpec::signal(
-                "episode_end",
-                PortType::Int,
-                "an episode ended; payload: its number",
-            ),
-            PortSpec::signal("run_end", PortType::Unit, "the last episode ended"),
-            PortSpec::slot(
-                "end_of_episode",
-                PortType::Bool,
-                "the task ended the episode (payload: reached a terminal state)",
-            )
-            .required(),
-            PortSpec::out(
-                "episode",
-                PortType::Int,
-                "number of the current episode (episodes done so far)",
-            ),
-        ],
-        config: vec![ConfigKey::int(
-            "episodes",
-            100,
-            "how many episodes to run (`--episodes` overrides)",
-        )],
-    }
+    ModuleSpec::declare::<Port, Cfg>(
+        "LearningManager",
+        "Runs `episodes` episodes: episode_start(n) → (task) end_of_episode → episode_end(n) → episode_start(n+1) ...",
+    )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    #[derive(serde::Deserialize)]
-    struct Cfg {
-        episodes: i64,
-    }
-    let cfg: Cfg = args.config.deserialize()?;
+    let cfg = Cfg::from_config(args.config)?;
     if cfg.episodes < 0 {
         return Err(ConfigError::at("episodes", "must be at least 0"));
     }
@@ -76,37 +63,40 @@ impl LearningManager {
     fn total(&self, ctx: &dyn Context) -> u64 {
         ctx.run_info().episodes.unwrap_or(self.episodes)
     }
+
+    /// Starts the next episode, or ends the run after the last.
+    fn next(&self, ctx: &mut dyn Context) {
+        if self.current < self.total(ctx) {
+            ctx.send(Port::EpisodeStart, self.current as i64);
+        } else {
+            ctx.send(Port::RunEnd, ());
+        }
+    }
 }
 
 impl Module for LearningManager {
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        ctx.publish(EPISODE, Value::Int(self.current as i64));
-        if self.current < self.total(ctx) {
-            ctx.emit(EPISODE_START, Value::Int(self.current as i64));
-        } else {
-            ctx.emit(RUN_END, Value::Unit);
-        }
+        ctx.set(Port::Episode, self.current as i64);
+        self.next(ctx);
         Ok(())
     }
 
     fn on_signal(
         &mut self,
         slot: usize,
-        value: &Value,
+        _: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        if slot != END_OF_EPISODE {
-            return Err(ModuleError::bad_value("?", value));
+        match Port::of(slot)? {
+            Port::EndOfEpisode => {
+                ctx.send(Port::EpisodeEnd, self.current as i64);
+                self.current += 1;
+                ctx.set(Port::Episode, self.current as i64);
+                self.next(ctx);
+                Ok(())
+            }
+            other => Err(other.unhandled()),
         }
-        ctx.emit(EPISODE_END, Value::Int(self.current as i64));
-        self.current += 1;
-        ctx.publish(EPISODE, Value::Int(self.current as i64));
-        if self.current < self.total(ctx) {
-            ctx.emit(EPISODE_START, Value::Int(self.current as i64));
-        } else {
-            ctx.emit(RUN_END, Value::Unit);
-        }
-        Ok(())
     }
 
     fn save_state(&self) -> Option<serde_json::Value> {

@@ -5,8 +5,8 @@
 //! episode (terminal); after `max_steps` steps the episode is cut off (not terminal).
 
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, ConfigType, ConfigValue, Context, Module, ModuleError,
-    ModuleSpec, PortSpec, PortType, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
+    Ports, Value, expect,
 };
 
 /// The maze's dynamics, without ports: used by the module and by hand-written loops.
@@ -105,70 +105,59 @@ impl MazeWorld {
     }
 }
 
-const EPISODE_START: usize = 0;
-const ACTION: usize = 1;
-const STATE_SIGNAL: usize = 2;
-const REWARD_SIGNAL: usize = 3;
-const END_OF_EPISODE: usize = 4;
-const STATE: usize = 5;
-const REPORT: usize = 6;
-
-pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "MazeTask",
-        doc: "SkyAI's grid maze: state = y·width + x, actions 0 up, 1 down, 2 left, 3 right. After each action: reward, then state (unless the goal was reached), then end_of_episode if the episode ended.",
-        ports: vec![
-            PortSpec::slot(
-                "episode_start",
-                PortType::Int,
-                "put the agent at the start and emit the first state",
-            )
-            .required(),
-            PortSpec::slot("action", PortType::Int, "take an action").required(),
-            PortSpec::signal("state", PortType::Int, "a decision is needed in this state"),
-            PortSpec::signal("reward", PortType::Real, "reward of the last action"),
-            PortSpec::signal(
-                "end_of_episode",
-                PortType::Bool,
-                "the episode ended; true if the goal (terminal) was reached, false if cut off at max_steps",
-            ),
-            PortSpec::out("state", PortType::Int, "the current state"),
-            PortSpec::out(
-                "report",
-                PortType::Record,
-                "goal: 1 if the current episode reached the goal, else 0",
-            ),
-        ],
-        config: vec![
-            ConfigKey::required(
-                "map",
-                ConfigType::StrList,
-                "rows of the maze, top to bottom: 0 free, 1 wall, 2 goal",
-            ),
-            ConfigKey::new(
-                "start",
-                ConfigType::IntList,
-                ConfigValue::List(vec![ConfigValue::Int(1), ConfigValue::Int(1)]),
-                "start cell (x, y)",
-            ),
-            ConfigKey::real("step_reward", -0.01, "reward of every step"),
-            ConfigKey::real("goal_reward", 1.0, "reward added on reaching the goal"),
-            ConfigKey::int("max_steps", 1000, "steps after which an episode is cut off"),
-        ],
-    }
+/// The ports of `MazeTask`.
+#[derive(Ports)]
+enum Port {
+    /// put the agent at the start and emit the first state
+    #[port(slot, Int, required)]
+    EpisodeStart,
+    /// take an action
+    #[port(slot, Int, required)]
+    Action,
+    /// a decision is needed in this state
+    #[port(signal, Int, name = "state")]
+    StateSignal,
+    /// reward of the last action
+    #[port(signal, Real)]
+    Reward,
+    /// the episode ended; true if the goal (terminal) was reached, false if cut off at max_steps
+    #[port(signal, Bool)]
+    EndOfEpisode,
+    /// the current state
+    #[port(out, Int)]
+    State,
+    /// goal: 1 if the current episode reached the goal, else 0
+    #[port(out, Record)]
+    Report,
 }
 
-#[derive(serde::Deserialize)]
+#[derive(ModuleConfig, serde::Deserialize)]
 struct Cfg {
+    /// rows of the maze, top to bottom: 0 free, 1 wall, 2 goal
     map: Vec<String>,
+    /// start cell (x, y)
+    #[config(default = vec![1, 1])]
     start: Vec<i64>,
+    /// reward of every step
+    #[config(default = -0.01)]
     step_reward: f64,
+    /// reward added on reaching the goal
+    #[config(default = 1.0)]
     goal_reward: f64,
+    /// steps after which an episode is cut off
+    #[config(default = 1000)]
     max_steps: i64,
 }
 
+pub fn spec() -> ModuleSpec {
+    ModuleSpec::declare::<Port, Cfg>(
+        "MazeTask",
+        "SkyAI's grid maze: state = y·width + x, actions 0 up, 1 down, 2 left, 3 right. After each action: reward, then state (unless the goal was reached), then end_of_episode if the episode ended.",
+    )
+}
+
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let cfg: Cfg = args.config.deserialize()?;
+    let cfg = Cfg::from_config(args.config)?;
     let [x, y] = cfg.start[..] else {
         return Err(ConfigError::at("start", "must be (x, y)"));
     };
@@ -209,13 +198,13 @@ pub struct MazeTask {
 
 impl MazeTask {
     fn publish(&self, ctx: &mut dyn Context) {
-        ctx.publish(STATE, Value::Int(self.world.state() as i64));
+        ctx.set(Port::State, self.world.state() as i64);
     }
 
     /// The report changes only when an episode starts or reaches the goal.
     fn publish_report(&self, ctx: &mut dyn Context) {
         let goal = f64::from(u8::from(self.goal));
-        match ctx.published_mut(REPORT) {
+        match ctx.set_mut(Port::Report) {
             Value::Record(r) if r.len() == 1 => r[0].1 = goal,
             other => *other = Value::Record(vec![("goal".into(), goal)]),
         }
@@ -235,25 +224,23 @@ impl Module for MazeTask {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            EPISODE_START => {
+        match Port::of(slot)? {
+            Port::EpisodeStart => {
                 let s = self.world.reset();
                 self.steps = 0;
                 self.goal = false;
                 self.running = true;
                 self.publish(ctx);
                 self.publish_report(ctx);
-                ctx.emit(STATE_SIGNAL, Value::Int(s as i64));
+                ctx.send(Port::StateSignal, s as i64);
             }
-            ACTION => {
+            Port::Action => {
                 // Actions after the end of an episode (a learner answering the cut-off state)
                 // are ignored until the next episode starts.
                 if !self.running {
                     return Ok(());
                 }
-                let a = value
-                    .as_int()
-                    .ok_or_else(|| ModuleError::bad_value("action", value))?;
+                let a: i64 = expect(Port::Action, value)?;
                 if !(0..4).contains(&a) {
                     return Err(ModuleError::new(format!("action {a} is not one of 0..3")));
                 }
@@ -261,20 +248,20 @@ impl Module for MazeTask {
                 self.steps += 1;
                 self.goal = step.goal;
                 self.publish(ctx);
-                ctx.emit(REWARD_SIGNAL, Value::Real(step.reward));
+                ctx.send(Port::Reward, step.reward);
                 if step.goal {
                     self.running = false;
                     self.publish_report(ctx);
-                    ctx.emit(END_OF_EPISODE, Value::Bool(true));
+                    ctx.send(Port::EndOfEpisode, true);
                 } else {
-                    ctx.emit(STATE_SIGNAL, Value::Int(step.state as i64));
+                    ctx.send(Port::StateSignal, step.state as i64);
                     if self.steps >= self.max_steps {
                         self.running = false;
-                        ctx.emit(END_OF_EPISODE, Value::Bool(false));
+                        ctx.send(Port::EndOfEpisode, false);
                     }
                 }
             }
-            _ => return Err(ModuleError::bad_value("?", value)),
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }

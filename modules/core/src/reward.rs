@@ -1,34 +1,31 @@
 //! `RewardAccumulator`: the sum of rewards since the last reset (an episode's return).
 
 use skyrs_api::{
-    BuildArgs, ConfigError, Context, Module, ModuleError, ModuleSpec, PortSpec, PortType, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleError, ModuleSpec, PortContext, Ports, Value,
+    expect,
 };
 
-const REWARD: usize = 0;
-const RESET: usize = 1;
-const SUM: usize = 2;
-const COUNT: usize = 3;
+#[derive(Ports)]
+enum Port {
+    /// a reward to add
+    #[port(slot, Real, required)]
+    Reward,
+    /// start a new sum (e.g. on episode_start)
+    #[port(slot, Any)]
+    Reset,
+    /// sum of rewards since the last reset
+    #[port(out, Real)]
+    Sum,
+    /// number of rewards since the last reset
+    #[port(out, Int)]
+    Count,
+}
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "RewardAccumulator",
-        doc: "Sums rewards between resets: connect the task's reward and the manager's episode_start.",
-        ports: vec![
-            PortSpec::slot("reward", PortType::Real, "a reward to add").required(),
-            PortSpec::slot(
-                "reset",
-                PortType::Any,
-                "start a new sum (e.g. on episode_start)",
-            ),
-            PortSpec::out("sum", PortType::Real, "sum of rewards since the last reset"),
-            PortSpec::out(
-                "count",
-                PortType::Int,
-                "number of rewards since the last reset",
-            ),
-        ],
-        config: vec![],
-    }
+    ModuleSpec::declare::<Port, ()>(
+        "RewardAccumulator",
+        "Sums rewards between resets: connect the task's reward and the manager's episode_start.",
+    )
 }
 
 pub fn build(_: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
@@ -45,16 +42,16 @@ pub struct RewardAccumulator {
 
 impl RewardAccumulator {
     fn publish(&self, ctx: &mut dyn Context) {
-        ctx.publish(SUM, Value::Real(self.sum));
+        ctx.set(Port::Sum, self.sum);
         if self.publish_count {
-            ctx.publish(COUNT, Value::Int(self.count));
+            ctx.set(Port::Count, self.count);
         }
     }
 }
 
 impl Module for RewardAccumulator {
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        self.publish_count = ctx.is_connected(COUNT);
+        self.publish_count = ctx.is_linked(Port::Count);
         self.publish(ctx);
         Ok(())
     }
@@ -65,18 +62,17 @@ impl Module for RewardAccumulator {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            REWARD => {
-                self.sum += value
-                    .as_real()
-                    .ok_or_else(|| ModuleError::bad_value("reward", value))?;
+        match Port::of(slot)? {
+            Port::Reward => {
+                let reward: f64 = expect(Port::Reward, value)?;
+                self.sum += reward;
                 self.count += 1;
             }
-            RESET => {
+            Port::Reset => {
                 self.sum = 0.0;
                 self.count = 0;
             }
-            _ => return Err(ModuleError::bad_value("?", value)),
+            other => return Err(other.unhandled()),
         }
         self.publish(ctx);
         Ok(())

@@ -8,8 +8,8 @@
 
 use crate::select::{argmax, boltzmann};
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleRng, ModuleSpec,
-    PortSpec, PortType, RngState, Schedule, Value, rng_from_seed,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleRng, ModuleSpec,
+    PortContext, Ports, RngState, Schedule, Value, expect, rng_from_seed,
 };
 
 /// Peng's Q(λ) on a table, without ports: used by the module and by hand-written loops.
@@ -80,88 +80,66 @@ impl TabularQLambda {
     }
 }
 
-const EPISODE_START: usize = 0;
-const STATE: usize = 1;
-const REWARD: usize = 2;
-const END_OF_EPISODE: usize = 3;
-const ACTION_SIGNAL: usize = 4;
-const ACTION: usize = 5;
-const TD_ERROR: usize = 6;
-
-pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "TabularQ",
-        doc: "Peng's Q(λ) on a table (states × actions) with replacing traces and Boltzmann selection; α and τ follow schedules over the episode number.",
-        ports: vec![
-            PortSpec::slot(
-                "episode_start",
-                PortType::Int,
-                "clear traces; the payload (episode number) drives the schedules",
-            )
-            .required(),
-            PortSpec::slot(
-                "state",
-                PortType::Int,
-                "learn from the last action (if any), then choose and emit the next",
-            )
-            .required(),
-            PortSpec::slot(
-                "reward",
-                PortType::Real,
-                "reward of the last action (several are summed)",
-            )
-            .required(),
-            PortSpec::slot(
-                "end_of_episode",
-                PortType::Bool,
-                "the episode ended; true: terminal, learn with V(x') = 0",
-            )
-            .required(),
-            PortSpec::signal("action", PortType::Int, "the chosen action"),
-            PortSpec::out("action", PortType::Int, "the last chosen action"),
-            PortSpec::out("td_error", PortType::Real, "TD error e' of the last update"),
-        ],
-        config: vec![
-            ConfigKey::required("states", skyrs_api::ConfigType::Int, "number of states"),
-            ConfigKey::required("actions", skyrs_api::ConfigType::Int, "number of actions"),
-            ConfigKey::real("gamma", 0.9, "discount factor γ"),
-            ConfigKey::real("lambda", 0.9, "trace decay λ (0 gives Q(0))"),
-            ConfigKey::new(
-                "alpha",
-                skyrs_api::ConfigType::Block,
-                Schedule::decaying(0.3, 0.002, 0.05).to_config(),
-                "step size α = max(min, init·exp(−decay·episode))",
-            ),
-            ConfigKey::new(
-                "tau",
-                skyrs_api::ConfigType::Block,
-                Schedule::decaying(1.0, 0.05, 0.0).to_config(),
-                "Boltzmann temperature τ = max(min, init·exp(−decay·episode))",
-            ),
-            ConfigKey::real("init_q", 0.0, "initial value of every table entry"),
-            ConfigKey::int(
-                "inject_nan_at_episode",
-                -1,
-                "for testing divergence handling only: the first update of this episode gets a NaN reward (-1: never)",
-            ),
-        ],
-    }
+#[derive(Ports)]
+enum Port {
+    /// clear traces; the payload (episode number) drives the schedules
+    #[port(slot, Int, required)]
+    EpisodeStart,
+    /// learn from the last action (if any), then choose and emit the next
+    #[port(slot, Int, required)]
+    State,
+    /// reward of the last action (several are summed)
+    #[port(slot, Real, required)]
+    Reward,
+    /// the episode ended; true: terminal, learn with V(x') = 0
+    #[port(slot, Bool, required)]
+    EndOfEpisode,
+    /// the chosen action
+    #[port(signal, Int, name = "action")]
+    ActionSignal,
+    /// the last chosen action
+    #[port(out, Int)]
+    Action,
+    /// TD error e' of the last update
+    #[port(out, Real)]
+    TdError,
 }
 
-#[derive(serde::Deserialize)]
+#[derive(ModuleConfig, serde::Deserialize)]
 struct Cfg {
+    /// number of states
     states: i64,
+    /// number of actions
     actions: i64,
+    /// discount factor γ
+    #[config(default = 0.9)]
     gamma: f64,
+    /// trace decay λ (0 gives Q(0))
+    #[config(default = 0.9)]
     lambda: f64,
+    /// step size α = max(min, init·exp(−decay·episode))
+    #[config(ty = Block, default = Schedule::decaying(0.3, 0.002, 0.05).to_config())]
     alpha: Schedule,
+    /// Boltzmann temperature τ = max(min, init·exp(−decay·episode))
+    #[config(ty = Block, default = Schedule::decaying(1.0, 0.05, 0.0).to_config())]
     tau: Schedule,
+    /// initial value of every table entry
+    #[config(default = 0.0)]
     init_q: f64,
+    /// for testing divergence handling only: the first update of this episode gets a NaN reward (-1: never)
+    #[config(default = -1)]
     inject_nan_at_episode: i64,
 }
 
+pub fn spec() -> ModuleSpec {
+    ModuleSpec::declare::<Port, Cfg>(
+        "TabularQ",
+        "Peng's Q(λ) on a table (states × actions) with replacing traces and Boltzmann selection; α and τ follow schedules over the episode number.",
+    )
+}
+
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let cfg: Cfg = args.config.deserialize()?;
+    let cfg = Cfg::from_config(args.config)?;
     if cfg.states < 1 {
         return Err(ConfigError::at("states", "must be at least 1"));
     }
@@ -254,7 +232,7 @@ impl TabularQ {
                 )));
             }
             if self.publish_td {
-                ctx.publish(TD_ERROR, Value::Real(td / alpha));
+                ctx.set(Port::TdError, td / alpha);
             }
         }
         self.reward = 0.0;
@@ -275,8 +253,8 @@ impl TabularQ {
 impl Module for TabularQ {
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
         self.greedy = ctx.run_info().greedy;
-        self.publish_action = ctx.is_connected(ACTION);
-        self.publish_td = ctx.is_connected(TD_ERROR);
+        self.publish_action = ctx.is_linked(Port::Action);
+        self.publish_td = ctx.is_linked(Port::TdError);
         Ok(())
     }
 
@@ -286,14 +264,14 @@ impl Module for TabularQ {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            EPISODE_START => {
+        match Port::of(slot)? {
+            Port::EpisodeStart => {
                 self.episode = value.as_int().map_or(0, |e| e.max(0) as u64);
                 self.table.clear_traces();
                 self.pending = None;
                 self.reward = 0.0;
             }
-            STATE => {
+            Port::State => {
                 let x = self.state_index(value)?;
                 self.learn(Some(x), ctx)?;
                 let u = if self.greedy {
@@ -304,22 +282,21 @@ impl Module for TabularQ {
                 };
                 self.pending = Some((x, u));
                 if self.publish_action {
-                    ctx.publish(ACTION, Value::Int(u as i64));
+                    ctx.set(Port::Action, u as i64);
                 }
-                ctx.emit(ACTION_SIGNAL, Value::Int(u as i64));
+                ctx.send(Port::ActionSignal, u as i64);
             }
-            REWARD => {
-                self.reward += value
-                    .as_real()
-                    .ok_or_else(|| ModuleError::bad_value("reward", value))?;
+            Port::Reward => {
+                let reward: f64 = expect(Port::Reward, value)?;
+                self.reward += reward;
             }
-            END_OF_EPISODE => {
+            Port::EndOfEpisode => {
                 if value.as_bool() == Some(true) {
                     self.learn(None, ctx)?;
                 }
                 self.pending = None;
             }
-            _ => return Err(ModuleError::bad_value("?", value)),
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }

@@ -1,38 +1,49 @@
 //! Small utilities for scripts: `Counter`, `Constant`, `Printer`.
 
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, ConfigType, ConfigValue, Context, Module, ModuleError,
-    ModuleSpec, PortSpec, PortType, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
+    Ports, Value,
 };
 
+#[derive(Ports)]
+enum CounterPort {
+    /// count one
+    #[port(slot, Any, required)]
+    Tick,
+    /// set the count to 0
+    #[port(slot, Any)]
+    Reset,
+    /// events counted since the last reset
+    #[port(out, Int)]
+    Count,
+    /// the count reached `limit`
+    #[port(signal, Int)]
+    Reached,
+}
+
+#[derive(ModuleConfig, serde::Deserialize)]
+struct CounterCfg {
+    /// emit `reached` at this count (0: never)
+    #[config(default = 0)]
+    limit: i64,
+}
+
 pub fn counter_spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "Counter",
-        doc: "Counts events; publishes the count and emits `reached` when it hits `limit` (if > 0).",
-        ports: vec![
-            PortSpec::slot("tick", PortType::Any, "count one").required(),
-            PortSpec::slot("reset", PortType::Any, "set the count to 0"),
-            PortSpec::out(
-                "count",
-                PortType::Int,
-                "events counted since the last reset",
-            ),
-            PortSpec::signal("reached", PortType::Int, "the count reached `limit`"),
-        ],
-        config: vec![ConfigKey::int(
-            "limit",
-            0,
-            "emit `reached` at this count (0: never)",
-        )],
-    }
+    ModuleSpec::declare::<CounterPort, CounterCfg>(
+        "Counter",
+        "Counts events; publishes the count and emits `reached` when it hits `limit` (if > 0).",
+    )
 }
 
 pub fn build_counter(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let limit = match args.config.get("limit") {
-        Some(ConfigValue::Int(n)) if *n >= 0 => *n,
-        _ => return Err(ConfigError::at("limit", "must be 0 or more")),
-    };
-    Ok(Box::new(Counter { count: 0, limit }))
+    let cfg = CounterCfg::from_config(args.config)?;
+    if cfg.limit < 0 {
+        return Err(ConfigError::at("limit", "must be 0 or more"));
+    }
+    Ok(Box::new(Counter {
+        count: 0,
+        limit: cfg.limit,
+    }))
 }
 
 struct Counter {
@@ -42,7 +53,7 @@ struct Counter {
 
 impl Module for Counter {
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        ctx.publish(2, Value::Int(self.count));
+        ctx.set(CounterPort::Count, self.count);
         Ok(())
     }
     fn on_signal(
@@ -51,15 +62,17 @@ impl Module for Counter {
         _: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        if slot == 0 {
-            self.count += 1;
-            if self.count == self.limit {
-                ctx.emit(3, Value::Int(self.count));
+        match CounterPort::of(slot)? {
+            CounterPort::Tick => {
+                self.count += 1;
+                if self.count == self.limit {
+                    ctx.send(CounterPort::Reached, self.count);
+                }
             }
-        } else {
-            self.count = 0;
+            CounterPort::Reset => self.count = 0,
+            other => return Err(other.unhandled()),
         }
-        ctx.publish(2, Value::Int(self.count));
+        ctx.set(CounterPort::Count, self.count);
         Ok(())
     }
     fn save_state(&self) -> Option<serde_json::Value> {
@@ -76,58 +89,71 @@ impl Module for Counter {
     }
 }
 
+#[derive(Ports)]
+enum ConstantPort {
+    /// the value
+    #[port(out, Real)]
+    Real,
+    /// the value rounded towards zero
+    #[port(out, Int)]
+    Int,
+}
+
+#[derive(ModuleConfig, serde::Deserialize)]
+struct ConstantCfg {
+    /// the value to publish
+    value: f64,
+}
+
 pub fn constant_spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "Constant",
-        doc: "Publishes a fixed real number (e.g. a total episode count for the progress display).",
-        ports: vec![
-            PortSpec::out("real", PortType::Real, "the value"),
-            PortSpec::out("int", PortType::Int, "the value rounded towards zero"),
-        ],
-        config: vec![ConfigKey::required(
-            "value",
-            ConfigType::Real,
-            "the value to publish",
-        )],
-    }
+    ModuleSpec::declare::<ConstantPort, ConstantCfg>(
+        "Constant",
+        "Publishes a fixed real number (e.g. a total episode count for the progress display).",
+    )
 }
 
 pub fn build_constant(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let value = args
-        .config
-        .get("value")
-        .and_then(ConfigValue::as_f64)
-        .unwrap_or(0.0);
-    Ok(Box::new(Constant(value)))
+    let cfg = ConstantCfg::from_config(args.config)?;
+    Ok(Box::new(Constant(cfg.value)))
 }
 
 struct Constant(f64);
 
 impl Module for Constant {
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        ctx.publish(0, Value::Real(self.0));
-        ctx.publish(1, Value::Int(self.0 as i64));
+        ctx.set(ConstantPort::Real, self.0);
+        ctx.set(ConstantPort::Int, self.0 as i64);
         Ok(())
     }
 }
 
+#[derive(Ports)]
+enum PrinterPort {
+    /// the events to print
+    #[port(slot, Any, required)]
+    In,
+}
+
+#[derive(ModuleConfig, serde::Deserialize)]
+struct PrinterCfg {
+    /// prefix of each line (default: the module name)
+    #[config(default = "")]
+    label: String,
+}
+
 pub fn printer_spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "Printer",
-        doc: "Prints every event it receives to standard error, prefixed by `label` (for debugging a script).",
-        ports: vec![PortSpec::slot("in", PortType::Any, "the events to print").required()],
-        config: vec![ConfigKey::str(
-            "label",
-            "",
-            "prefix of each line (default: the module name)",
-        )],
-    }
+    ModuleSpec::declare::<PrinterPort, PrinterCfg>(
+        "Printer",
+        "Prints every event it receives to standard error, prefixed by `label` (for debugging a script).",
+    )
 }
 
 pub fn build_printer(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let label = match args.config.get("label") {
-        Some(ConfigValue::Str(s)) if !s.is_empty() => s.clone(),
-        _ => args.name.to_string(),
+    let cfg = PrinterCfg::from_config(args.config)?;
+    let label = if cfg.label.is_empty() {
+        args.name.to_string()
+    } else {
+        cfg.label
     };
     Ok(Box::new(Printer(label)))
 }
@@ -137,10 +163,11 @@ struct Printer(String);
 impl Module for Printer {
     fn on_signal(
         &mut self,
-        _: usize,
+        slot: usize,
         value: &Value,
         _: &mut dyn Context,
     ) -> Result<(), ModuleError> {
+        debug_assert_eq!(slot, PrinterPort::In.index());
         eprintln!("{}: {value:?}", self.0);
         Ok(())
     }
