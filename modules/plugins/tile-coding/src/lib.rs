@@ -2,8 +2,8 @@
 
 use serde::Deserialize;
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, ConfigType, ConfigValue, Context, Module, ModuleError,
-    ModuleSpec, PortSpec, PortType, Registry, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
+    Ports, Registry, Value, expect,
 };
 
 /// A tile coder without ports: usable from plain Rust.
@@ -107,76 +107,47 @@ impl TileCoder {
     }
 }
 
-const STATE: usize = 0;
-const FEATURES_FN: usize = 1;
-const PHI: usize = 2;
-const PHI_SIGNAL: usize = 3;
-
-pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "TileCoding",
-        doc: "Tile coding (CMAC): `tilings` offset grids of `tiles` tiles per dimension over [`min`, `max`]; φ(x) has tilings × Π(tiles + 1) entries, one active (= `value`) per tiling. Connect `features` (fn) to a learner's `features`.",
-        ports: vec![
-            PortSpec::slot(
-                "state",
-                PortType::Vector,
-                "compute φ(x), publish it on `phi` and emit `phi`",
-            ),
-            PortSpec::fn_out(
-                "features",
-                PortType::Vector,
-                PortType::Vector,
-                "φ(x) for a state x",
-            ),
-            PortSpec::out(
-                "phi",
-                PortType::Vector,
-                "φ of the last state received on `state`",
-            ),
-            PortSpec::signal(
-                "phi",
-                PortType::Vector,
-                "φ of each state received on `state`",
-            ),
-        ],
-        config: vec![
-            ConfigKey::required(
-                "min",
-                ConfigType::RealList,
-                "lower end of the range per state dimension",
-            ),
-            ConfigKey::required(
-                "max",
-                ConfigType::RealList,
-                "upper end of the range per state dimension",
-            ),
-            ConfigKey::required(
-                "tiles",
-                ConfigType::IntList,
-                "tiles per dimension in each tiling, e.g. (8, 8)",
-            ),
-            ConfigKey::int("tilings", 8, "number of offset tilings"),
-            ConfigKey::new(
-                "value",
-                ConfigType::Real,
-                ConfigValue::Real(0.0),
-                "value of an active tile; 0 means 1/tilings, so that φ sums to 1",
-            ),
-        ],
-    }
+#[derive(Ports)]
+enum Port {
+    /// compute φ(x), publish it on `phi` and emit `phi`
+    #[port(slot, Vector)]
+    State,
+    /// φ(x) for a state x
+    #[port(fn_out, Vector -> Vector)]
+    Features,
+    /// φ of the last state received on `state`
+    #[port(out, Vector)]
+    Phi,
+    /// φ of each state received on `state`
+    #[port(signal, Vector, name = "phi")]
+    PhiSignal,
 }
 
-#[derive(Deserialize)]
+#[derive(ModuleConfig, Deserialize)]
 struct Cfg {
+    /// lower end of the range per state dimension
     min: Vec<f64>,
+    /// upper end of the range per state dimension
     max: Vec<f64>,
+    /// tiles per dimension in each tiling, e.g. (8, 8)
     tiles: Vec<i64>,
+    /// number of offset tilings
+    #[config(default = 8)]
     tilings: i64,
+    /// value of an active tile; 0 means 1/tilings, so that φ sums to 1
+    #[config(default = 0.0)]
     value: f64,
 }
 
+pub fn spec() -> ModuleSpec {
+    ModuleSpec::declare::<Port, Cfg>(
+        "TileCoding",
+        "Tile coding (CMAC): `tilings` offset grids of `tiles` tiles per dimension over [`min`, `max`]; φ(x) has tilings × Π(tiles + 1) entries, one active (= `value`) per tiling. Connect `features` (fn) to a learner's `features`.",
+    )
+}
+
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let cfg: Cfg = args.config.deserialize()?;
+    let cfg = Cfg::from_config(args.config)?;
     let tiles = cfg
         .tiles
         .iter()
@@ -202,10 +173,9 @@ struct TileCoding {
 }
 
 impl TileCoding {
-    fn compute(&self, x: &Value) -> Result<Vec<f64>, ModuleError> {
-        let x = x
-            .as_vector()
-            .ok_or_else(|| ModuleError::bad_value("state", x))?;
+    /// φ(x) of `x`, which arrived on `port`.
+    fn compute(&self, port: Port, x: &Value) -> Result<Vec<f64>, ModuleError> {
+        let x: &[f64] = expect(port, x)?;
         if x.len() != self.coder.dims() {
             return Err(ModuleError::new(format!(
                 "the state has {} dimensions, the tiling {}",
@@ -226,11 +196,15 @@ impl Module for TileCoding {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        debug_assert_eq!(slot, STATE);
-        let phi = self.compute(value)?;
-        ctx.publish(PHI, Value::Vector(phi.clone()));
-        ctx.emit(PHI_SIGNAL, Value::Vector(phi));
-        Ok(())
+        match Port::of(slot)? {
+            Port::State => {
+                let phi = self.compute(Port::State, value)?;
+                ctx.set(Port::Phi, phi.clone());
+                ctx.send(Port::PhiSignal, phi);
+                Ok(())
+            }
+            other => Err(other.unhandled()),
+        }
     }
 
     fn call(
@@ -239,8 +213,10 @@ impl Module for TileCoding {
         arg: &Value,
         _: &mut dyn Context,
     ) -> Result<Value, ModuleError> {
-        debug_assert_eq!(port, FEATURES_FN);
-        Ok(Value::Vector(self.compute(arg)?))
+        match Port::of(port)? {
+            Port::Features => Ok(Value::Vector(self.compute(Port::Features, arg)?)),
+            other => Err(other.unhandled()),
+        }
     }
 }
 
@@ -256,6 +232,7 @@ skyrs_api::export_plugin!(register);
 #[cfg(test)]
 mod tests {
     use super::*;
+    use skyrs_api::ConfigValue;
     use skyrs_api::testing::TestContext;
 
     #[test]
@@ -316,15 +293,19 @@ mod tests {
         let mut m = (registry.get("TileCoding").unwrap().factory)(&args).unwrap();
         let mut ctx = TestContext::new();
         let phi = m
-            .call(FEATURES_FN, &Value::Vector(vec![0.3]), &mut ctx)
+            .call(Port::Features.index(), &Value::Vector(vec![0.3]), &mut ctx)
             .unwrap();
         assert_eq!(phi.as_vector().unwrap(), &[0.5, 0.0, 0.0, 0.0, 0.5, 0.0]);
-        m.on_signal(STATE, &Value::Vector(vec![0.3]), &mut ctx)
+        m.on_signal(Port::State.index(), &Value::Vector(vec![0.3]), &mut ctx)
             .unwrap();
         assert_eq!(ctx.emitted.len(), 1);
         assert!(
-            m.call(FEATURES_FN, &Value::Vector(vec![0.3, 1.0]), &mut ctx)
-                .is_err()
+            m.call(
+                Port::Features.index(),
+                &Value::Vector(vec![0.3, 1.0]),
+                &mut ctx
+            )
+            .is_err()
         );
     }
 }
