@@ -40,6 +40,35 @@
 //! The derive also implements `Clone`, `Copy`, `Debug`, `PartialEq` and `Eq`; do not derive
 //! them as well.
 //!
+//! ```
+//! # use skyrs_api::{PortKind, Ports};
+//! /// A slot and a signal of one name, as a filter that passes values on.
+//! #[derive(Ports)]
+//! enum Port {
+//!     /// a value to filter
+//!     #[port(slot, Real)]
+//!     Value,
+//!     /// the filtered value
+//!     #[port(signal, Real, name = "value")]
+//!     Filtered,
+//! }
+//! let specs = Port::specs();
+//! assert_eq!((specs[1].name, specs[1].kind), ("value", PortKind::Signal));
+//! ```
+//!
+//! ```compile_fail
+//! /// Two slots of one name could not be told apart in a script.
+//! #[derive(skyrs_api::Ports)]
+//! enum Port {
+//!     /// one
+//!     #[port(slot, Real)]
+//!     Value,
+//!     /// another
+//!     #[port(slot, Int, name = "value")]
+//!     Other,
+//! }
+//! ```
+//!
 //! `#[derive(ModuleConfig)]` makes one config key per field, named after it, typed by the
 //! field's Rust type ([`ConfigField`]), documented by its `///` comment, with
 //! `#[config(default = EXPR)]` for a default (no default: the key must be given). A field whose

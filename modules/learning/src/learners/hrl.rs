@@ -423,15 +423,16 @@ mod tests {
             .map(|_| FaRef::new(LinearFa::new(1, 1, 0.0)))
             .collect();
         let (h, l) = (higher.clone(), lowers.clone());
-        let mut ctx = skyrs_api::testing::TestContext::new().on_call_at(move |port, link, arg| {
-            match Port::from_index(port) {
+        let lower_links = [(Port::Lower.index(), LOWERS)];
+        let mut ctx = skyrs_api::testing::TestContext::new().on_call_at(
+            &lower_links,
+            move |port, link, arg| match Port::from_index(port) {
                 Some(Port::Higher) => Ok(h.to_value()),
                 Some(Port::Learner(LearnerPort::Features)) => Ok(arg.clone()),
                 Some(Port::Lower) => Ok(l[link].to_value()),
                 _ => unreachable!(),
-            }
-        });
-        ctx.links.insert(Port::Lower.index(), LOWERS);
+            },
+        );
         m.start(&mut ctx).unwrap();
         ctx.inputs
             .insert(Port::from(LearnerPort::Episode).index(), Value::Int(0));
