@@ -29,7 +29,9 @@
 //!
 //! `#[derive(Ports)]` numbers the ports by their position, names each after its variant in
 //! snake case (`EpisodeStart` is `episode_start`; `name = "..."` overrides it), documents it
-//! with its `///` comment and refuses two ports of one name. The attribute is
+//! with its `///` comment and refuses two ports of one name, except a `signal` and an `out`
+//! (a value's change event and its latest value, e.g. a task's `state`: the engine links the
+//! one whose kind fits the other end; give the second one `name = "..."`). The attribute is
 //! `#[port(KIND, TYPE [, required] [, many | max = N] [, name = "..."])]` with KIND one of
 //! `signal`, `slot`, `out`, `input`, `fn_out`, `fn_in`, and TYPE a [`PortType`] variant
 //! (`Vector`, `Object("...")`) or any expression of type `PortType`; a function port's type is
@@ -42,7 +44,46 @@
 //! `#[config(default = EXPR)]` for a default (no default: the key must be given). A field whose
 //! Rust type is read through serde from a string or a block (an enum, a nested struct) names
 //! its config type: `#[config(ty = Str, default = "replacing")]`. Derive `serde::Deserialize`
-//! on the same struct: [`ModuleConfig::from_config`] reads it.
+//! on the same struct: [`ModuleConfig::from_config`] reads it. A field marked
+//! `#[config(flatten)]` (with `#[serde(flatten)]`) is a struct deriving `ModuleConfig` whose
+//! keys are the module's own, where the field stands: keys shared by several module types.
+//!
+//! ```
+//! use skyrs_api::{ModuleConfig, ModuleSpec, Ports};
+//!
+//! #[derive(Ports)]
+//! enum Port {
+//!     /// the latest state
+//!     #[port(out, Vector)]
+//!     State,
+//!     /// a new state
+//!     #[port(signal, Vector, name = "state")]
+//!     StateChanged,
+//! }
+//!
+//! /// Keys several module types share.
+//! #[derive(ModuleConfig, serde::Deserialize)]
+//! struct Shared {
+//!     /// step length (m)
+//!     #[config(default = 0.1)]
+//!     step: f64,
+//! }
+//!
+//! #[derive(ModuleConfig, serde::Deserialize)]
+//! struct Cfg {
+//!     /// input file
+//!     #[config(default = "")]
+//!     file: String,
+//!     #[serde(flatten)]
+//!     #[config(flatten)]
+//!     shared: Shared,
+//! }
+//!
+//! let spec = ModuleSpec::declare::<Port, Cfg>("Stepper", "Steps.");
+//! assert_eq!([spec.ports[0].name, spec.ports[1].name], ["state", "state"]);
+//! let keys: Vec<&str> = spec.config.iter().map(|k| k.name).collect();
+//! assert_eq!(keys, ["file", "step"]);
+//! ```
 
 use crate::config::{Config, ConfigError, ConfigKey, ConfigType, ConfigValue};
 use crate::module::{Context, ModuleError, ModuleSpec};

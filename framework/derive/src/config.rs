@@ -7,11 +7,14 @@ use quote::quote;
 use syn::parse::{Parse, ParseStream};
 use syn::{Data, DeriveInput, Expr, Fields, Ident, Token};
 
-/// One `#[config(...)]` attribute: `default = EXPR` and/or `ty = CONFIGTYPE`.
+/// One `#[config(...)]` attribute: `default = EXPR` and/or `ty = CONFIGTYPE`, or `flatten`.
 #[derive(Default)]
 struct ConfigAttr {
     default: Option<Expr>,
     ty: Option<Ident>,
+    /// The field is a struct deriving `ModuleConfig` whose keys are this struct's own (with
+    /// `#[serde(flatten)]` on the same field).
+    flatten: bool,
 }
 
 impl Parse for ConfigAttr {
@@ -19,15 +22,21 @@ impl Parse for ConfigAttr {
         let mut attr = ConfigAttr::default();
         while !input.is_empty() {
             let key: Ident = input.parse()?;
-            input.parse::<Token![=]>()?;
             match key.to_string().as_str() {
-                "default" => attr.default = Some(input.parse()?),
-                "ty" => attr.ty = Some(input.parse()?),
+                "flatten" => attr.flatten = true,
+                "default" => {
+                    input.parse::<Token![=]>()?;
+                    attr.default = Some(input.parse()?);
+                }
+                "ty" => {
+                    input.parse::<Token![=]>()?;
+                    attr.ty = Some(input.parse()?);
+                }
                 other => {
                     return Err(syn::Error::new(
                         key.span(),
                         format!(
-                            "unknown config option `{other}` (expected default = EXPR, ty = TYPE)"
+                            "unknown config option `{other}` (expected default = EXPR, ty = TYPE, flatten)"
                         ),
                     ));
                 }
@@ -39,6 +48,12 @@ impl Parse for ConfigAttr {
         }
         Ok(attr)
     }
+}
+
+/// A field's contribution to the key list: one key, or a flattened struct's keys.
+enum Key {
+    One(TokenStream),
+    Flatten(TokenStream),
 }
 
 pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
@@ -69,6 +84,19 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
             let parsed: ConfigAttr = a.parse_args()?;
             attr.default = parsed.default.or(attr.default);
             attr.ty = parsed.ty.or(attr.ty);
+            attr.flatten |= parsed.flatten;
+        }
+        if attr.flatten {
+            if attr.default.is_some() || attr.ty.is_some() {
+                return Err(syn::Error::new(
+                    ident.span(),
+                    "a flattened field takes its keys, types and defaults from its own type",
+                ));
+            }
+            keys.push(Key::Flatten(quote!(
+                <#field_ty as ::skyrs_api::ModuleConfig>::keys()
+            )));
+            continue;
         }
         let doc = doc_string(&field.attrs).ok_or_else(|| {
             syn::Error::new(ident.span(), "document the config key with a /// comment")
@@ -103,19 +131,36 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
             Some(d) => quote!(::core::option::Option::Some(#d)),
             None => quote!(::core::option::Option::None),
         };
-        keys.push(quote!(::skyrs_api::ConfigKey {
+        keys.push(Key::One(quote!(::skyrs_api::ConfigKey {
             name: #name,
             ty: #ty,
             default: #default,
             doc: #doc,
-        }));
+        })));
     }
+    let body = if keys.iter().all(|k| matches!(k, Key::One(_))) {
+        let keys = keys.iter().map(|k| match k {
+            Key::One(key) | Key::Flatten(key) => key,
+        });
+        quote!(::std::vec![#(#keys),*])
+    } else {
+        // In field order: a flattened field's keys where the field stands.
+        let parts = keys.iter().map(|k| match k {
+            Key::One(key) => quote!(keys.push(#key);),
+            Key::Flatten(list) => quote!(keys.extend(#list);),
+        });
+        quote!({
+            let mut keys = ::std::vec::Vec::new();
+            #(#parts)*
+            keys
+        })
+    };
     let name = &input.ident;
     let (impl_generics, ty_generics, where_clause) = input.generics.split_for_impl();
     Ok(quote! {
         impl #impl_generics ::skyrs_api::ModuleConfig for #name #ty_generics #where_clause {
             fn keys() -> ::std::vec::Vec<::skyrs_api::ConfigKey> {
-                ::std::vec![#(#keys),*]
+                #body
             }
         }
     })

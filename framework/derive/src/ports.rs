@@ -134,7 +134,7 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
     let mut specs = Vec::new();
     let mut names = Vec::new();
     let mut variants = Vec::new();
-    let mut seen: Vec<(String, proc_macro2::Span)> = Vec::new();
+    let mut seen: Vec<(String, String, proc_macro2::Span)> = Vec::new();
     for v in &data.variants {
         if !v.fields.is_empty() || v.discriminant.is_some() {
             return Err(syn::Error::new(
@@ -161,14 +161,25 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
             .name
             .as_ref()
             .map_or_else(|| snake_case(&v.ident.to_string()), LitStr::value);
-        if let Some((_, first)) = seen.iter().find(|(n, _)| *n == port_name) {
-            let mut e =
-                syn::Error::new(v.ident.span(), format!("a second port named `{port_name}`"));
+        let kind = &attr.kind;
+        // A signal and an out may share a name (e.g. a task's `state`: the event and the
+        // latest value): the engine picks the one whose kind fits the other end of a link.
+        let shareable = |a: &str, b: &str| matches!((a, b), ("signal", "out") | ("out", "signal"));
+        let this_kind = kind.to_string();
+        if let Some((_, _, first)) = seen
+            .iter()
+            .find(|(n, k, _)| *n == port_name && !shareable(k, &this_kind))
+        {
+            let mut e = syn::Error::new(
+                v.ident.span(),
+                format!(
+                    "a second port named `{port_name}` (only a signal and an out may share a name)"
+                ),
+            );
             e.combine(syn::Error::new(*first, "the first one"));
             return Err(e);
         }
-        seen.push((port_name.clone(), v.ident.span()));
-        let kind = &attr.kind;
+        seen.push((port_name.clone(), this_kind, v.ident.span()));
         let ctor = if kind == "input" {
             format_ident!("input")
         } else {

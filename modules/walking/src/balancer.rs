@@ -3,160 +3,90 @@
 use std::sync::Arc;
 
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, ConfigType, ConfigValue, Context, Module, ModuleError,
-    ModuleSpec, PortSpec, PortType, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
+    PortType, Ports, Value,
 };
 use skyrs_humanoid::{BalanceReference, Balancer, BalancerConfig, JointTargets, Observation};
 
 use crate::{Robot, object};
 
-const UPDATE: usize = 0;
-const RESET: usize = 1;
-const OBSERVATION: usize = 2;
-const REFERENCE: usize = 3;
-const ROBOT: usize = 4;
-const TARGETS: usize = 5;
-const UPDATED: usize = 6;
-
-fn list6(name: &'static str, v: [f64; 6], doc: &'static str) -> ConfigKey {
-    ConfigKey::new(
-        name,
-        ConfigType::RealList,
-        ConfigValue::List(v.iter().map(|x| ConfigValue::Real(*x)).collect()),
-        doc,
-    )
+#[derive(Ports)]
+enum Port {
+    /// compute `targets` for the next physics step, then emit `updated` (connect the primitives' `drive`)
+    #[port(slot, Any)]
+    Update,
+    /// forget the latched feet and filters (connect the manager's episode_start, after the simulator's reset)
+    #[port(slot, Any)]
+    Reset,
+    /// the simulator's observation
+    #[port(input, PortType::object::<Observation>(), required)]
+    Observation,
+    /// support mode, CoM offset and swing-foot position (the primitives' `reference`)
+    #[port(input, PortType::object::<BalanceReference>(), required)]
+    Reference,
+    /// model, dt and gravity (the simulator's `robot`)
+    #[port(input, PortType::object::<Robot>(), required)]
+    Robot,
+    /// joint PD targets, updated in place
+    #[port(out, PortType::object::<JointTargets>())]
+    Targets,
+    /// targets are ready (connect the simulator's `step`)
+    #[port(signal, Unit)]
+    Updated,
 }
 
-pub fn spec() -> ModuleSpec {
-    let d = BalancerConfig::default();
-    ModuleSpec {
-        type_name: "Balancer",
-        doc: "The embedded primitive balancing controller: regulates the CoM to the centre of the support region given by `reference` (both feet, or the stance foot) and tracks the commanded swing-foot position; computes joint PD targets with weight-support feed-forward. It does not plan swing motions: a fast swing can still topple the robot.",
-        ports: vec![
-            PortSpec::slot(
-                "update",
-                PortType::Any,
-                "compute `targets` for the next physics step, then emit `updated` (connect the primitives' `drive`)",
-            ),
-            PortSpec::slot(
-                "reset",
-                PortType::Any,
-                "forget the latched feet and filters (connect the manager's episode_start, after the simulator's reset)",
-            ),
-            PortSpec::input(
-                "observation",
-                PortType::object::<Observation>(),
-                "the simulator's observation",
-            )
-            .required(),
-            PortSpec::input(
-                "reference",
-                PortType::object::<BalanceReference>(),
-                "support mode, CoM offset and swing-foot position (the primitives' `reference`)",
-            )
-            .required(),
-            PortSpec::input(
-                "robot",
-                PortType::object::<crate::Robot>(),
-                "model, dt and gravity (the simulator's `robot`)",
-            )
-            .required(),
-            PortSpec::out(
-                "targets",
-                PortType::object::<JointTargets>(),
-                "joint PD targets, updated in place",
-            ),
-            PortSpec::signal(
-                "updated",
-                PortType::Unit,
-                "targets are ready (connect the simulator's `step`)",
-            ),
-        ],
-        config: vec![
-            ConfigKey::real(
-                "stand_height",
-                d.stand_height,
-                "torso height above the ground (m)",
-            ),
-            list6(
-                "kp",
-                d.kp,
-                "PD stiffness per leg joint: hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll (N m/rad)",
-            ),
-            list6("kd", d.kd, "PD damping per leg joint (N m s/rad)"),
-            ConfigKey::bool(
-                "feedforward",
-                d.feedforward,
-                "add the weight-support and swing-leg gravity feed-forward",
-            ),
-            ConfigKey::real(
-                "com_offset_tau",
-                d.com_offset_tau,
-                "time constant of the filtered CoM-torso offset (s)",
-            ),
-            ConfigKey::real(
-                "com_velocity_gain",
-                d.com_velocity_gain,
-                "seconds of CoM velocity error subtracted from the torso target (sway damping)",
-            ),
-            ConfigKey::real(
-                "load_rate",
-                d.load_rate,
-                "fastest change of a leg's weight share (1/s)",
-            ),
-            ConfigKey::real(
-                "double_stance_min_gain",
-                d.double_stance_min_gain,
-                "gain factor of an unloaded leg in double stance",
-            ),
-            ConfigKey::real(
-                "blend_rate",
-                d.blend_rate,
-                "fastest change of gain factors and swing-frame blend (1/s)",
-            ),
-            ConfigKey::real(
-                "anchor_tau",
-                d.anchor_tau,
-                "time constant with which stance anchors follow the measured feet (s)",
-            ),
-            ConfigKey::real(
-                "heading",
-                d.heading,
-                "walking direction (yaw, rad) of the torso and swing foot",
-            ),
-            ConfigKey::real(
-                "max_com_speed",
-                d.max_com_speed,
-                "fastest the CoM target may move (m/s)",
-            ),
-            ConfigKey::int(
-                "ik_iterations",
-                d.ik_iterations as i64,
-                "leg IK iterations per step",
-            ),
-        ],
-    }
-}
-
-#[derive(serde::Deserialize)]
+#[derive(ModuleConfig, serde::Deserialize)]
 struct Cfg {
+    /// torso height above the ground (m)
+    #[config(default = BalancerConfig::default().stand_height)]
     stand_height: f64,
+    /// PD stiffness per leg joint: hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll (N m/rad)
+    #[config(default = BalancerConfig::default().kp.to_vec())]
     kp: Vec<f64>,
+    /// PD damping per leg joint (N m s/rad)
+    #[config(default = BalancerConfig::default().kd.to_vec())]
     kd: Vec<f64>,
+    /// add the weight-support and swing-leg gravity feed-forward
+    #[config(default = BalancerConfig::default().feedforward)]
     feedforward: bool,
+    /// time constant of the filtered CoM-torso offset (s)
+    #[config(default = BalancerConfig::default().com_offset_tau)]
     com_offset_tau: f64,
+    /// seconds of CoM velocity error subtracted from the torso target (sway damping)
+    #[config(default = BalancerConfig::default().com_velocity_gain)]
     com_velocity_gain: f64,
+    /// fastest change of a leg's weight share (1/s)
+    #[config(default = BalancerConfig::default().load_rate)]
     load_rate: f64,
+    /// gain factor of an unloaded leg in double stance
+    #[config(default = BalancerConfig::default().double_stance_min_gain)]
     double_stance_min_gain: f64,
+    /// fastest change of gain factors and swing-frame blend (1/s)
+    #[config(default = BalancerConfig::default().blend_rate)]
     blend_rate: f64,
+    /// time constant with which stance anchors follow the measured feet (s)
+    #[config(default = BalancerConfig::default().anchor_tau)]
     anchor_tau: f64,
+    /// walking direction (yaw, rad) of the torso and swing foot
+    #[config(default = BalancerConfig::default().heading)]
     heading: f64,
+    /// fastest the CoM target may move (m/s)
+    #[config(default = BalancerConfig::default().max_com_speed)]
     max_com_speed: f64,
+    /// leg IK iterations per step
+    #[config(default = BalancerConfig::default().ik_iterations as i64)]
     ik_iterations: i64,
 }
 
+pub fn spec() -> ModuleSpec {
+    ModuleSpec::declare::<Port, Cfg>(
+        "Balancer",
+        "The embedded primitive balancing controller: regulates the CoM to the centre of the support region given by `reference` (both feet, or the stance foot) and tracks the commanded swing-foot position; computes joint PD targets with weight-support feed-forward. It does not plan swing motions: a fast swing can still topple the robot.",
+    )
+}
+
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let c: Cfg = args.config.deserialize()?;
+    let c = Cfg::from_config(args.config)?;
     let six = |v: &[f64], key: &str| -> Result<[f64; 6], ConfigError> {
         v.try_into()
             .map_err(|_| ConfigError::at(key, format!("needs 6 values, got {}", v.len())))
@@ -195,7 +125,7 @@ pub struct BalancerModule {
 impl BalancerModule {
     fn inner(&mut self, ctx: &dyn Context) -> Result<&mut (Balancer, f64), ModuleError> {
         if self.inner.is_none() {
-            let robot = object::<Robot>(ctx, ROBOT, "robot")?;
+            let robot = object::<Robot>(ctx, Port::Robot)?;
             let config = BalancerConfig {
                 gravity: robot.gravity,
                 ..self.config.clone()
@@ -210,32 +140,32 @@ impl Module for BalancerModule {
     fn on_signal(
         &mut self,
         slot: usize,
-        value: &Value,
+        _: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            UPDATE => {
+        match Port::of(slot)? {
+            Port::Update => {
                 // Take the published targets out so they can be written while the inputs are
                 // read; they go back in place (no allocation after the first step).
-                let mut out = std::mem::take(ctx.published_mut(TARGETS));
+                let mut out = std::mem::take(ctx.set_mut(Port::Targets));
                 if out.downcast_mut::<JointTargets>().is_none() {
-                    let n = object::<Robot>(ctx, ROBOT, "robot")?.model.joints.len();
+                    let n = object::<Robot>(ctx, Port::Robot)?.model.joints.len();
                     out = Value::Object(Arc::new(JointTargets::new(n)));
                 }
                 let result = (|| {
                     let (balancer, dt) = self.inner(ctx)?;
-                    let obs = object::<Observation>(ctx, OBSERVATION, "observation")?;
-                    let reference = object::<BalanceReference>(ctx, REFERENCE, "reference")?;
+                    let obs = object::<Observation>(ctx, Port::Observation)?;
+                    let reference = object::<BalanceReference>(ctx, Port::Reference)?;
                     let targets = out.downcast_mut::<JointTargets>().expect("checked above");
                     balancer.compute(obs, reference, *dt, targets);
                     Ok::<(), ModuleError>(())
                 })();
-                *ctx.published_mut(TARGETS) = out;
+                *ctx.set_mut(Port::Targets) = out;
                 result?;
-                ctx.emit(UPDATED, Value::Unit);
+                ctx.send(Port::Updated, ());
             }
-            RESET => self.inner(ctx)?.0.reset(),
-            _ => return Err(ModuleError::bad_value("?", value)),
+            Port::Reset => self.inner(ctx)?.0.reset(),
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }

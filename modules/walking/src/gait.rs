@@ -2,74 +2,50 @@
 //! reproducible MANUAL baseline).
 
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleSpec, PortSpec,
-    PortType, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
+    PortType, Ports, Value,
 };
 use skyrs_humanoid::{GaitConfig, Observation, ScriptedGait};
 
-use crate::{object, support_from_code, to_port_action};
+use crate::{object, stance_mode, to_port_action};
 
-const STATE: usize = 0;
-const EPISODE_START: usize = 1;
-const OBSERVATION: usize = 2;
-const ACTION: usize = 3;
+#[derive(Ports)]
+enum Port {
+    /// a decision is needed (the task's state); emits the action
+    #[port(slot, Vector, required)]
+    State,
+    /// forget the swing-foot target of the last episode
+    #[port(slot, Any)]
+    EpisodeStart,
+    /// the simulator's observation
+    #[port(input, PortType::object::<Observation>(), required)]
+    Observation,
+    /// the chosen action
+    #[port(signal, Action)]
+    Action,
+}
 
 pub fn spec() -> ModuleSpec {
-    let d = GaitConfig::default();
-    ModuleSpec {
-        type_name: "ScriptedGait",
-        doc: "A hand-designed gait (the MANUAL baseline): in double stance shift onto the front foot (the left first); in single stance move the swing sole in sf steps to `step_length` ahead of the stance sole at `width`, then put it down. Like a keyboard operator it looks at the robot (the observation), not only at the state.",
-        ports: vec![
-            PortSpec::slot(
-                "state",
-                PortType::Vector,
-                "a decision is needed (the task's state); emits the action",
-            )
-            .required(),
-            PortSpec::slot(
-                "episode_start",
-                PortType::Any,
-                "forget the swing-foot target of the last episode",
-            ),
-            PortSpec::input(
-                "observation",
-                PortType::object::<Observation>(),
-                "the simulator's observation",
-            )
-            .required(),
-            PortSpec::signal("action", PortType::Action, "the chosen action"),
-        ],
-        config: gait_keys(&d),
-    }
+    ModuleSpec::declare::<Port, GaitCfg>(
+        "ScriptedGait",
+        "A hand-designed gait (the MANUAL baseline): in double stance shift onto the front foot (the left first); in single stance move the swing sole in sf steps to `step_length` ahead of the stance sole at `width`, then put it down. Like a keyboard operator it looks at the robot (the observation), not only at the state.",
+    )
 }
 
 /// The gait's config keys (shared with `KeyboardGait`, which falls back to the gait).
-pub(crate) fn gait_keys(d: &GaitConfig) -> Vec<ConfigKey> {
-    vec![
-        ConfigKey::real(
-            "step_length",
-            d.step_length,
-            "where the swing sole is put, ahead of the stance sole (m)",
-        ),
-        ConfigKey::real("width", d.width, "lateral distance between the soles (m)"),
-        ConfigKey::real(
-            "sf_step",
-            d.sf_step,
-            "largest |dx| or |dy| of one sf action (m)",
-        ),
-        ConfigKey::real(
-            "tolerance",
-            d.tolerance,
-            "distance from the swing-foot goal at which the foot is put down (m)",
-        ),
-    ]
-}
-
-#[derive(serde::Deserialize)]
+#[derive(ModuleConfig, serde::Deserialize)]
 pub(crate) struct GaitCfg {
+    /// where the swing sole is put, ahead of the stance sole (m)
+    #[config(default = GaitConfig::default().step_length)]
     step_length: f64,
+    /// lateral distance between the soles (m)
+    #[config(default = GaitConfig::default().width)]
     width: f64,
+    /// largest |dx| or |dy| of one sf action (m)
+    #[config(default = GaitConfig::default().sf_step)]
     sf_step: f64,
+    /// distance from the swing-foot goal at which the foot is put down (m)
+    #[config(default = GaitConfig::default().tolerance)]
     tolerance: f64,
 }
 
@@ -88,7 +64,7 @@ impl GaitCfg {
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let c: GaitCfg = args.config.deserialize()?;
+    let c = GaitCfg::from_config(args.config)?;
     Ok(Box::new(ScriptedGaitModule {
         gait: ScriptedGait::new(c.config()?),
     }))
@@ -98,21 +74,17 @@ pub struct ScriptedGaitModule {
     gait: ScriptedGait,
 }
 
-/// The gait's action for `state` (its stance mode) and the current observation.
+/// The gait's action for `state` (its stance mode, read as arriving on `state_port`) and the
+/// observation on input `observation`.
 pub(crate) fn gait_action(
     gait: &mut ScriptedGait,
+    state_port: impl Ports,
     state: &Value,
     ctx: &dyn Context,
-    observation: usize,
+    observation: impl Ports,
 ) -> Result<skyrs_api::Action, ModuleError> {
-    let x = state
-        .as_vector()
-        .ok_or_else(|| ModuleError::bad_value("state", state))?;
-    let mode = support_from_code(
-        *x.first()
-            .ok_or_else(|| ModuleError::bad_value("state", state))?,
-    );
-    let obs = object::<Observation>(ctx, observation, "observation")?;
+    let mode = stance_mode(state_port, state)?;
+    let obs = object::<Observation>(ctx, observation)?;
     Ok(to_port_action(gait.act(mode, obs)))
 }
 
@@ -123,13 +95,13 @@ impl Module for ScriptedGaitModule {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            STATE => {
-                let a = gait_action(&mut self.gait, value, ctx, OBSERVATION)?;
-                ctx.emit(ACTION, Value::Action(a));
+        match Port::of(slot)? {
+            Port::State => {
+                let a = gait_action(&mut self.gait, Port::State, value, ctx, Port::Observation)?;
+                ctx.send(Port::Action, a);
             }
-            EPISODE_START => self.gait.reset(),
-            _ => return Err(ModuleError::bad_value("?", value)),
+            Port::EpisodeStart => self.gait.reset(),
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }

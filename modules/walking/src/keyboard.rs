@@ -28,79 +28,63 @@ use std::collections::VecDeque;
 use std::io::{BufRead, IsTerminal, Write};
 
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleSpec, PortSpec,
-    PortType, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
+    PortType, Ports, Value, expect,
 };
 use skyrs_humanoid::primitives::{Action as Primitive, selectable};
 use skyrs_humanoid::{Observation, ScriptedGait, Support};
 
-use crate::gait::{GaitCfg, gait_action, gait_keys};
+use crate::gait::{GaitCfg, gait_action};
 use crate::live::{LiveView, Scene, refusal};
 use crate::{Robot, support_from_code, to_port_action};
 
-const STATE: usize = 0;
-const EPISODE_START: usize = 1;
-const OBSERVATION: usize = 2;
-const ACTION: usize = 3;
-const ROBOT: usize = 4;
-const RETURN: usize = 5;
-const EPISODE_END: usize = 6;
+#[derive(Ports)]
+enum Port {
+    /// a decision is needed (the task's state): read keys until one is selectable
+    #[port(slot, Vector, required)]
+    State,
+    /// forget the fallback gait's swing-foot target
+    #[port(slot, Any)]
+    EpisodeStart,
+    /// the simulator's observation (used by the fallback gait)
+    #[port(input, PortType::object::<Observation>(), required)]
+    Observation,
+    /// the chosen action
+    #[port(signal, Action)]
+    Action,
+    /// the model, for the live view's drawing of the robot (the simulator's `robot`)
+    #[port(input, PortType::object::<Robot>())]
+    Robot,
+    /// the return so far, shown by the live view (e.g. RewardAccumulator.sum)
+    #[port(input, Real)]
+    Return,
+    /// give the terminal back to the run's messages (connect the manager's episode_end)
+    #[port(slot, Any)]
+    EpisodeEnd,
+}
+
+#[derive(ModuleConfig, serde::Deserialize)]
+struct Cfg {
+    /// key file to read instead of standard input (relative to the agent file's folder); empty: standard input
+    #[config(default = "")]
+    file: String,
+    /// swing-foot move of one arrow key (m)
+    #[config(default = 0.03)]
+    step: f64,
+    /// when the keys run out: "gait" = continue with the scripted gait, "stop" = end the run
+    #[config(default = "gait")]
+    after_keys: String,
+    /// The scripted gait's keys, for when the keys run out.
+    #[serde(flatten)]
+    #[config(flatten)]
+    gait: GaitCfg,
+}
 
 pub fn spec() -> ModuleSpec {
-    let mut config = vec![
-        ConfigKey::str(
-            "file",
-            "",
-            "key file to read instead of standard input (relative to the agent file's folder); empty: standard input",
-        ),
-        ConfigKey::real("step", 0.03, "swing-foot move of one arrow key (m)"),
-        ConfigKey::str(
-            "after_keys",
-            "gait",
-            "when the keys run out: \"gait\" = continue with the scripted gait, \"stop\" = end the run",
-        ),
-    ];
-    config.extend(gait_keys(&skyrs_humanoid::GaitConfig::default()));
-    ModuleSpec {
-        type_name: "KeyboardGait",
-        doc: "Walk the robot from the keyboard (the paper's keyboard mode): l = to-L, r = to-R, d = down, arrows (or f / b / < / >) move the swing foot by `step`, q quits; in a key file also the words to-L, to-R, down, fwd, back, left, right, quit and sf:DX,DY. Keys not selectable in the current stance mode are skipped. Reads `file`, or standard input: on a terminal single keypresses with a live view of the robot, the stance mode and the selectable keys; otherwise line by line.",
-        ports: vec![
-            PortSpec::slot(
-                "state",
-                PortType::Vector,
-                "a decision is needed (the task's state): read keys until one is selectable",
-            )
-            .required(),
-            PortSpec::slot(
-                "episode_start",
-                PortType::Any,
-                "forget the fallback gait's swing-foot target",
-            ),
-            PortSpec::input(
-                "observation",
-                PortType::object::<Observation>(),
-                "the simulator's observation (used by the fallback gait)",
-            )
-            .required(),
-            PortSpec::signal("action", PortType::Action, "the chosen action"),
-            PortSpec::input(
-                "robot",
-                PortType::object::<Robot>(),
-                "the model, for the live view's drawing of the robot (the simulator's `robot`)",
-            ),
-            PortSpec::input(
-                "return",
-                PortType::Real,
-                "the return so far, shown by the live view (e.g. RewardAccumulator.sum)",
-            ),
-            PortSpec::slot(
-                "episode_end",
-                PortType::Any,
-                "give the terminal back to the run's messages (connect the manager's episode_end)",
-            ),
-        ],
-        config,
-    }
+    ModuleSpec::declare::<Port, Cfg>(
+        "KeyboardGait",
+        "Walk the robot from the keyboard (the paper's keyboard mode): l = to-L, r = to-R, d = down, arrows (or f / b / < / >) move the swing foot by `step`, q quits; in a key file also the words to-L, to-R, down, fwd, back, left, right, quit and sf:DX,DY. Keys not selectable in the current stance mode are skipped. Reads `file`, or standard input: on a terminal single keypresses with a live view of the robot, the stance mode and the selectable keys; otherwise line by line.",
+    )
 }
 
 /// One key press.
@@ -176,17 +160,8 @@ pub fn parse_keys(line: &str, step: f64, keys: &mut VecDeque<Key>, unknown: &mut
     }
 }
 
-#[derive(serde::Deserialize)]
-struct Cfg {
-    file: String,
-    step: f64,
-    after_keys: String,
-    #[serde(flatten)]
-    gait: GaitCfg,
-}
-
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let c: Cfg = args.config.deserialize()?;
+    let c = Cfg::from_config(args.config)?;
     let stop_after = match c.after_keys.as_str() {
         "gait" => false,
         "stop" => true,
@@ -276,17 +251,20 @@ impl KeyboardGait {
     fn live_key(&mut self, mode: Support, ctx: &dyn Context) -> Option<Key> {
         let live = self.live.as_mut()?;
         let obs = ctx
-            .input(OBSERVATION)
+            .get(Port::Observation)
             .and_then(|v| v.downcast_ref::<Observation>())?;
         let model = ctx
-            .input(ROBOT)
+            .get(Port::Robot)
             .and_then(|v| v.downcast_ref::<Robot>())
             .map(|r| &r.model);
         let scene = Scene {
             model,
             obs,
             mode,
-            ret: ctx.input(RETURN).and_then(Value::as_real).unwrap_or(0.0),
+            ret: ctx
+                .get(Port::Return)
+                .and_then(Value::as_real)
+                .unwrap_or(0.0),
             distance: obs.com.x - self.seen.start_x.unwrap_or(obs.com.x),
             com_path: &self.seen.com_path,
             footprints: &self.seen.footprints,
@@ -351,15 +329,13 @@ impl Module for KeyboardGait {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            STATE => {
-                let x = value
-                    .as_vector()
-                    .ok_or_else(|| ModuleError::bad_value("state", value))?;
+        match Port::of(slot)? {
+            Port::State => {
+                let x: &[f64] = expect(Port::State, value)?;
                 let mode = support_from_code(x[0]);
                 let allowed = selectable(mode);
                 if self.live.is_some() {
-                    if let Some(o) = ctx.input(OBSERVATION).and_then(|v| v.downcast_ref()) {
+                    if let Some(o) = ctx.get(Port::Observation).and_then(|v| v.downcast_ref()) {
                         self.seen.observe(o);
                     }
                     while let Some(k) = self.live_key(mode, ctx) {
@@ -378,7 +354,7 @@ impl Module for KeyboardGait {
                             Key::Act(p) => {
                                 self.seen.actions += 1;
                                 self.gait.reset();
-                                ctx.emit(ACTION, Value::Action(to_port_action(p)));
+                                ctx.send(Port::Action, to_port_action(p));
                             }
                         }
                         return Ok(());
@@ -393,7 +369,7 @@ impl Module for KeyboardGait {
                         Some(Key::Act(p)) if allowed.contains(&p.kind()) => {
                             // The fallback gait restarts from the robot as it finds it.
                             self.gait.reset();
-                            ctx.emit(ACTION, Value::Action(to_port_action(p)));
+                            ctx.send(Port::Action, to_port_action(p));
                             return Ok(());
                         }
                         Some(Key::Act(p)) => {
@@ -406,23 +382,29 @@ impl Module for KeyboardGait {
                             return Ok(());
                         }
                         None => {
-                            let a = gait_action(&mut self.gait, value, ctx, OBSERVATION)?;
-                            ctx.emit(ACTION, Value::Action(a));
+                            let a = gait_action(
+                                &mut self.gait,
+                                Port::State,
+                                value,
+                                ctx,
+                                Port::Observation,
+                            )?;
+                            ctx.send(Port::Action, a);
                             return Ok(());
                         }
                     }
                 }
             }
-            EPISODE_START => {
+            Port::EpisodeStart => {
                 self.gait.reset();
                 self.seen = Seen::default();
             }
-            EPISODE_END => {
+            Port::EpisodeEnd => {
                 if let Some(l) = &mut self.live {
                     l.release();
                 }
             }
-            _ => return Err(ModuleError::bad_value("?", value)),
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }

@@ -11,7 +11,7 @@ pub mod replay;
 pub mod simulator;
 pub mod task;
 
-use skyrs_api::{Action, Registry, Value};
+use skyrs_api::{Action, Context, ModuleError, PortContext, Ports, Registry, Value, expect};
 use skyrs_humanoid::primitives::{Action as Primitive, ActionKind};
 use skyrs_humanoid::{Model, Observation, Support};
 
@@ -120,34 +120,42 @@ pub fn copy_observation(dst: &mut Observation, src: &Observation) {
 
 /// The object of type `T` read from input `port`, or an error naming the port.
 pub(crate) fn object<'a, T: 'static>(
-    ctx: &'a dyn skyrs_api::Context,
-    port: usize,
-    name: &str,
-) -> Result<&'a T, skyrs_api::ModuleError> {
-    match ctx.input(port) {
+    ctx: &'a dyn Context,
+    port: impl Ports,
+) -> Result<&'a T, ModuleError> {
+    match ctx.get(port) {
         Some(v) => v.downcast_ref::<T>().ok_or_else(|| {
-            skyrs_api::ModuleError::new(format!(
-                "input `{name}` holds {v:?}, not a {}",
+            ModuleError::new(format!(
+                "input `{}` holds {v:?}, not a {}",
+                port.name(),
                 std::any::type_name::<T>()
             ))
         }),
-        None => Err(skyrs_api::ModuleError::new(format!(
-            "input `{name}` is not connected"
+        None => Err(ModuleError::new(format!(
+            "input `{}` is not connected",
+            port.name()
         ))),
     }
+}
+
+/// The stance mode coded in the first entry of a state (11) that arrived on `port`.
+pub(crate) fn stance_mode(port: impl Ports, state: &Value) -> Result<Support, ModuleError> {
+    let x: &[f64] = expect(port, state)?;
+    let code = x.first().ok_or_else(|| port.bad_value(state))?;
+    Ok(support_from_code(*code))
 }
 
 /// Updates the object of type `T` published on `out` in place (no allocation while nobody
 /// else holds it), or publishes a fresh one if it is absent or shared.
 pub(crate) fn publish_in_place<T: Clone + Send + Sync + 'static>(
-    ctx: &mut dyn skyrs_api::Context,
-    out: usize,
+    ctx: &mut dyn Context,
+    out: impl Ports,
     value: &T,
     copy: impl FnOnce(&mut T, &T),
 ) {
-    match ctx.published_mut(out).downcast_mut::<T>() {
+    match ctx.set_mut(out).downcast_mut::<T>() {
         Some(dst) => copy(dst, value),
-        None => ctx.publish(out, Value::Object(std::sync::Arc::new(value.clone()))),
+        None => ctx.set(out, Value::Object(std::sync::Arc::new(value.clone()))),
     }
 }
 

@@ -19,17 +19,33 @@
 //! 30.
 
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleSpec, PortSpec,
-    PortType, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
+    Ports, Value,
 };
 use skyrs_humanoid::Support;
 use skyrs_humanoid::primitives::Action as Primitive;
 
-use crate::{support_from_code, to_port_action};
+use crate::{stance_mode, to_port_action};
 
-const STATE: usize = 0;
-const EPISODE_START: usize = 1;
-const ACTION: usize = 2;
+#[derive(Ports)]
+enum Port {
+    /// a decision is needed (the task's state, whose first entry is the stance mode); emits the action
+    #[port(slot, Vector, required)]
+    State,
+    /// an episode starts; its number picks the variant (connect the manager's episode_start)
+    #[port(slot, Int, required)]
+    EpisodeStart,
+    /// the chosen action
+    #[port(signal, Action)]
+    Action,
+}
+
+#[derive(ModuleConfig, serde::Deserialize)]
+struct Cfg {
+    /// the forward key's move (m): the sf grid's spacing (prims.sf_grid_max)
+    #[config(default = 0.05)]
+    step: f64,
+}
 
 /// Forward presses per step: 1..=MAX_PRESSES.
 const MAX_PRESSES: u32 = 6;
@@ -39,38 +55,14 @@ const PAUSES: u32 = 5;
 pub const VARIANTS: u32 = MAX_PRESSES * PAUSES;
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "OperatorGait",
-        doc: "A keyboard operator over the learners' own actions (to-L, to-R, down, and the sf grid points forward (+step, 0) and wait (0, 0)), seeing only the stance mode: episode e plays operator variant v = e mod 30, with k = v / 5 + 1 forward presses per step (half on the first) and p = v mod 5 waits before putting the foot down. The paper's MANUAL line is the best return of its 30 keyboard trials: run 30 episodes and take the best.",
-        ports: vec![
-            PortSpec::slot(
-                "state",
-                PortType::Vector,
-                "a decision is needed (the task's state, whose first entry is the stance mode); emits the action",
-            )
-            .required(),
-            PortSpec::slot(
-                "episode_start",
-                PortType::Int,
-                "an episode starts; its number picks the variant (connect the manager's episode_start)",
-            )
-            .required(),
-            PortSpec::signal("action", PortType::Action, "the chosen action"),
-        ],
-        config: vec![ConfigKey::real(
-            "step",
-            0.05,
-            "the forward key's move (m): the sf grid's spacing (prims.sf_grid_max)",
-        )],
-    }
+    ModuleSpec::declare::<Port, Cfg>(
+        "OperatorGait",
+        "A keyboard operator over the learners' own actions (to-L, to-R, down, and the sf grid points forward (+step, 0) and wait (0, 0)), seeing only the stance mode: episode e plays operator variant v = e mod 30, with k = v / 5 + 1 forward presses per step (half on the first) and p = v mod 5 waits before putting the foot down. The paper's MANUAL line is the best return of its 30 keyboard trials: run 30 episodes and take the best.",
+    )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    #[derive(serde::Deserialize)]
-    struct Cfg {
-        step: f64,
-    }
-    let c: Cfg = args.config.deserialize()?;
+    let c = Cfg::from_config(args.config)?;
     if !(c.step > 0.0 && c.step.is_finite()) {
         return Err(ConfigError::at("step", "must be a positive length"));
     }
@@ -155,23 +147,17 @@ impl Module for OperatorGait {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            STATE => {
-                let x = value
-                    .as_vector()
-                    .ok_or_else(|| ModuleError::bad_value("state", value))?;
-                let mode = support_from_code(
-                    *x.first()
-                        .ok_or_else(|| ModuleError::bad_value("state", value))?,
-                );
+        match Port::of(slot)? {
+            Port::State => {
+                let mode = stance_mode(Port::State, value)?;
                 let a = self.act(mode);
-                ctx.emit(ACTION, Value::Action(to_port_action(a)));
+                ctx.send(Port::Action, to_port_action(a));
             }
-            EPISODE_START => {
+            Port::EpisodeStart => {
                 let episode = value.as_int().unwrap_or(0).max(0) as u32;
                 *self = OperatorGait::new(self.step, episode);
             }
-            _ => return Err(ModuleError::bad_value("?", value)),
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }

@@ -4,175 +4,102 @@
 use std::sync::Arc;
 
 use skyrs_api::{
-    Action, BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleSpec, PortSpec,
-    PortType, Value,
+    Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec,
+    PortContext, PortType, Ports, Value, expect,
 };
 use skyrs_humanoid::primitives::Action as Primitive;
 use skyrs_humanoid::{BalanceReference, Observation, PrimitiveConfig, Primitives};
 
 use crate::{Robot, object, space};
 
-const ACTION: usize = 0;
-const STEPPED: usize = 1;
-const RESET: usize = 2;
-const HALT: usize = 3;
-const OBSERVATION: usize = 4;
-const ROBOT: usize = 5;
-const REFERENCE: usize = 6;
-const DRIVE: usize = 7;
-const ACTION_DONE: usize = 8;
-const RUNNING: usize = 9;
-
-pub fn spec() -> ModuleSpec {
-    let d = PrimitiveConfig::default();
-    ModuleSpec {
-        type_name: "WalkPrimitives",
-        doc: "The walking task's action primitives as a state machine over the balancer's reference. Sub-spaces: 0 = chst {0: to-R, 1: to-L} (1.0 s), 1 = dwnft {0: down} (1.0 s), 2 = sf (0.1 s): params (dx, dy) in metres, or without params the grid index (first axis slowest) of the sf_grid_* grid. While an action runs it emits `drive` once per physics step; after the step on which the action ends it emits `action_done` instead.",
-        ports: vec![
-            PortSpec::slot(
-                "action",
-                PortType::Action,
-                "start an action (must be in the task's `selectable`); ignored after `halt` until `reset`",
-            )
-            .required(),
-            PortSpec::slot(
-                "stepped",
-                PortType::Any,
-                "a physics step was taken and the episode goes on (connect the task's `next_step`)",
-            )
-            .required(),
-            PortSpec::slot(
-                "reset",
-                PortType::Any,
-                "idle in double stance (connect the manager's episode_start)",
-            ),
-            PortSpec::slot(
-                "halt",
-                PortType::Any,
-                "the episode is over: ignore actions until the next reset (connect the task's end_of_episode)",
-            ),
-            PortSpec::input(
-                "observation",
-                PortType::object::<Observation>(),
-                "the simulator's observation",
-            )
-            .required(),
-            PortSpec::input(
-                "robot",
-                PortType::object::<crate::Robot>(),
-                "dt (the simulator's `robot`)",
-            )
-            .required(),
-            PortSpec::out(
-                "reference",
-                PortType::object::<BalanceReference>(),
-                "the balancer's reference for the next physics step, updated in place",
-            ),
-            PortSpec::signal(
-                "drive",
-                PortType::Unit,
-                "the reference moved: take a physics step (connect the balancer's `update`)",
-            ),
-            PortSpec::signal(
-                "action_done",
-                PortType::Unit,
-                "the running action ended on the last physics step (connect the task's `action_done`)",
-            ),
-            PortSpec::out(
-                "running",
-                PortType::Text,
-                "the running primitive, for displays: `to-L`, `to-R`, `down`, `sf +3.0 +0.0 cm` (dx, dy), or `-` between actions",
-            ),
-        ],
-        config: vec![
-            ConfigKey::real("chst_duration", d.chst_duration, "duration of chst (s)"),
-            ConfigKey::real(
-                "chst_shift_fraction",
-                d.chst_shift_fraction,
-                "fraction of chst spent moving the CoM; the rest raises the other foot",
-            ),
-            ConfigKey::real("dwnft_duration", d.dwnft_duration, "duration of dwnft (s)"),
-            ConfigKey::real(
-                "dwnft_lower_fraction",
-                d.dwnft_lower_fraction,
-                "fraction of dwnft spent lowering the foot; the rest re-centres the CoM",
-            ),
-            ConfigKey::real("sf_duration", d.sf_duration, "duration of sf (s)"),
-            ConfigKey::real(
-                "lift_height",
-                d.lift_height,
-                "height the swing sole is raised to (m)",
-            ),
-            ConfigKey::real(
-                "landing_height",
-                d.landing_height,
-                "height the sole is lowered to when landing (m)",
-            ),
-            ConfigKey::real(
-                "touchdown_force",
-                d.touchdown_force,
-                "normal force on the landing foot at which dwnft switches to double stance (N)",
-            ),
-            ConfigKey::real(
-                "max_step",
-                d.max_step,
-                "bound on |dx| and |dy| of one sf action (m)",
-            ),
-            ConfigKey::real(
-                "stance_com_inset",
-                d.stance_com_inset,
-                "how far inside the stance sole's centre chst puts the CoM (m)",
-            ),
-            ConfigKey::real_list(
-                "reach_x",
-                &d.reach_x,
-                "reachable swing-sole x relative to the stance sole (min, max) (m)",
-            ),
-            ConfigKey::real_list(
-                "reach_y",
-                &d.reach_y,
-                "reachable outward distance of the swing sole from the stance sole (min, max) (m)",
-            ),
-            ConfigKey::real_list(
-                "sf_grid_min",
-                &[-0.05, -0.05],
-                "discretised sf: smallest (dx, dy) of the grid (m)",
-            ),
-            ConfigKey::real_list(
-                "sf_grid_max",
-                &[0.05, 0.05],
-                "discretised sf: largest (dx, dy) of the grid (m)",
-            ),
-            ConfigKey::new(
-                "sf_grid_levels",
-                skyrs_api::ConfigType::IntList,
-                skyrs_api::ConfigValue::List(vec![
-                    skyrs_api::ConfigValue::Int(3),
-                    skyrs_api::ConfigValue::Int(3),
-                ]),
-                "discretised sf: grid points per axis (dx, dy); index = ix * levels_y + iy",
-            ),
-        ],
-    }
+#[derive(Ports)]
+enum Port {
+    /// start an action (must be in the task's `selectable`); ignored after `halt` until `reset`
+    #[port(slot, Action, required)]
+    Action,
+    /// a physics step was taken and the episode goes on (connect the task's `next_step`)
+    #[port(slot, Any, required)]
+    Stepped,
+    /// idle in double stance (connect the manager's episode_start)
+    #[port(slot, Any)]
+    Reset,
+    /// the episode is over: ignore actions until the next reset (connect the task's end_of_episode)
+    #[port(slot, Any)]
+    Halt,
+    /// the simulator's observation
+    #[port(input, PortType::object::<Observation>(), required)]
+    Observation,
+    /// dt (the simulator's `robot`)
+    #[port(input, PortType::object::<Robot>(), required)]
+    Robot,
+    /// the balancer's reference for the next physics step, updated in place
+    #[port(out, PortType::object::<BalanceReference>())]
+    Reference,
+    /// the reference moved: take a physics step (connect the balancer's `update`)
+    #[port(signal, Unit)]
+    Drive,
+    /// the running action ended on the last physics step (connect the task's `action_done`)
+    #[port(signal, Unit)]
+    ActionDone,
+    /// the running primitive, for displays: `to-L`, `to-R`, `down`, `sf +3.0 +0.0 cm` (dx, dy), or `-` between actions
+    #[port(out, Text)]
+    Running,
 }
 
-#[derive(serde::Deserialize)]
+#[derive(ModuleConfig, serde::Deserialize)]
 struct Cfg {
+    /// duration of chst (s)
+    #[config(default = PrimitiveConfig::default().chst_duration)]
     chst_duration: f64,
+    /// fraction of chst spent moving the CoM; the rest raises the other foot
+    #[config(default = PrimitiveConfig::default().chst_shift_fraction)]
     chst_shift_fraction: f64,
+    /// duration of dwnft (s)
+    #[config(default = PrimitiveConfig::default().dwnft_duration)]
     dwnft_duration: f64,
+    /// fraction of dwnft spent lowering the foot; the rest re-centres the CoM
+    #[config(default = PrimitiveConfig::default().dwnft_lower_fraction)]
     dwnft_lower_fraction: f64,
+    /// duration of sf (s)
+    #[config(default = PrimitiveConfig::default().sf_duration)]
     sf_duration: f64,
+    /// height the swing sole is raised to (m)
+    #[config(default = PrimitiveConfig::default().lift_height)]
     lift_height: f64,
+    /// height the sole is lowered to when landing (m)
+    #[config(default = PrimitiveConfig::default().landing_height)]
     landing_height: f64,
+    /// normal force on the landing foot at which dwnft switches to double stance (N)
+    #[config(default = PrimitiveConfig::default().touchdown_force)]
     touchdown_force: f64,
+    /// bound on |dx| and |dy| of one sf action (m)
+    #[config(default = PrimitiveConfig::default().max_step)]
     max_step: f64,
+    /// how far inside the stance sole's centre chst puts the CoM (m)
+    #[config(default = PrimitiveConfig::default().stance_com_inset)]
     stance_com_inset: f64,
+    /// reachable swing-sole x relative to the stance sole (min, max) (m)
+    #[config(default = PrimitiveConfig::default().reach_x.to_vec())]
     reach_x: Vec<f64>,
+    /// reachable outward distance of the swing sole from the stance sole (min, max) (m)
+    #[config(default = PrimitiveConfig::default().reach_y.to_vec())]
     reach_y: Vec<f64>,
+    /// discretised sf: smallest (dx, dy) of the grid (m)
+    #[config(default = vec![-0.05, -0.05])]
     sf_grid_min: Vec<f64>,
+    /// discretised sf: largest (dx, dy) of the grid (m)
+    #[config(default = vec![0.05, 0.05])]
     sf_grid_max: Vec<f64>,
+    /// discretised sf: grid points per axis (dx, dy); index = ix * levels_y + iy
+    #[config(default = vec![3, 3])]
     sf_grid_levels: Vec<i64>,
+}
+
+pub fn spec() -> ModuleSpec {
+    ModuleSpec::declare::<Port, Cfg>(
+        "WalkPrimitives",
+        "The walking task's action primitives as a state machine over the balancer's reference. Sub-spaces: 0 = chst {0: to-R, 1: to-L} (1.0 s), 1 = dwnft {0: down} (1.0 s), 2 = sf (0.1 s): params (dx, dy) in metres, or without params the grid index (first axis slowest) of the sf_grid_* grid. While an action runs it emits `drive` once per physics step; after the step on which the action ends it emits `action_done` instead.",
+    )
 }
 
 /// The discretised sf: grid index → (dx, dy), the first axis varying slowest.
@@ -212,7 +139,7 @@ impl SfGrid {
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let c: Cfg = args.config.deserialize()?;
+    let c = Cfg::from_config(args.config)?;
     let pair = |v: &[f64], key: &str| -> Result<[f64; 2], ConfigError> {
         v.try_into()
             .map_err(|_| ConfigError::at(key, format!("needs 2 values, got {}", v.len())))
@@ -300,7 +227,7 @@ impl WalkPrimitives {
         if let Some(dt) = self.dt {
             return Ok(dt);
         }
-        let dt = object::<Robot>(ctx, ROBOT, "robot")?.dt;
+        let dt = object::<Robot>(ctx, Port::Robot)?.dt;
         self.dt = Some(dt);
         Ok(dt)
     }
@@ -309,29 +236,26 @@ impl WalkPrimitives {
     /// the step.
     fn advance(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
         let dt = self.dt(ctx)?;
-        let obs = object::<Observation>(ctx, OBSERVATION, "observation")?;
+        let obs = object::<Observation>(ctx, Port::Observation)?;
         self.finished = self.prims.advance(obs, dt);
         self.publish(ctx);
-        ctx.emit(DRIVE, Value::Unit);
+        ctx.send(Port::Drive, ());
         Ok(())
     }
 
     /// Publishes the running primitive's name (once per action: not on every physics step).
     fn publish_running(&self, ctx: &mut dyn Context) {
-        ctx.publish(
-            RUNNING,
-            Value::Text(crate::primitive_label(self.prims.active())),
-        );
+        ctx.set(Port::Running, crate::primitive_label(self.prims.active()));
     }
 
     fn publish(&self, ctx: &mut dyn Context) {
         let r = *self.prims.reference();
         match ctx
-            .published_mut(REFERENCE)
+            .set_mut(Port::Reference)
             .downcast_mut::<BalanceReference>()
         {
             Some(dst) => *dst = r,
-            None => ctx.publish(REFERENCE, Value::Object(Arc::new(r))),
+            None => ctx.set(Port::Reference, Value::Object(Arc::new(r))),
         }
     }
 }
@@ -349,43 +273,41 @@ impl Module for WalkPrimitives {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            ACTION => {
+        match Port::of(slot)? {
+            Port::Action => {
                 if self.halted {
                     return Ok(());
                 }
-                let a = value
-                    .as_action()
-                    .ok_or_else(|| ModuleError::bad_value("action", value))?;
+                let a: &Action = expect(Port::Action, value)?;
                 let p = self.primitive(a)?;
-                let obs = object::<Observation>(ctx, OBSERVATION, "observation")?;
+                let obs = object::<Observation>(ctx, Port::Observation)?;
                 self.prims
                     .start(p, obs)
                     .map_err(|e| ModuleError::new(e.to_string()))?;
                 self.publish_running(ctx);
                 self.advance(ctx)?;
             }
-            STEPPED => {
+            Port::Stepped => {
                 if self.halted {
                     return Ok(());
                 }
                 if self.finished {
                     self.finished = false;
                     self.publish_running(ctx);
-                    ctx.emit(ACTION_DONE, Value::Unit);
+                    ctx.send(Port::ActionDone, ());
                 } else {
                     self.advance(ctx)?;
                 }
             }
-            RESET => {
+            Port::Reset => {
                 self.prims.reset();
                 self.finished = false;
                 self.halted = false;
                 self.publish(ctx);
                 self.publish_running(ctx);
             }
-            HALT => self.halted = true,
-            _ => return Err(ModuleError::bad_value("?", value)),
+            Port::Halt => self.halted = true,
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }

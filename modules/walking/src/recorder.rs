@@ -7,114 +7,72 @@ use std::path::Path;
 
 use nalgebra::Isometry3;
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleSpec, PortSpec,
-    PortType, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
+    PortType, Ports, Value, expect,
 };
 use skyrs_humanoid::{BalanceReference, Observation, Support, svg};
 
 use crate::replay::{self, Shown, Track};
 use crate::{Robot, object};
 
-const STEPPED: usize = 0;
-const EPISODE_START: usize = 1;
-const EPISODE_END: usize = 2;
-const OBSERVATION: usize = 3;
-const ROBOT: usize = 4;
-const RETURN: usize = 5;
-const REFERENCE: usize = 6;
-const PRIMITIVE: usize = 7;
-
-pub fn spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "TrajectoryRecorder",
-        doc: "Records the CoM every `every` physics steps and side-view snapshots every `snapshot_interval` s; at the end of an episode writes <prefix>trajectory.csv (time, com_x, com_y, com_z, feet_x, feet_y, rel_x, rel_y: world CoM, midpoint of the soles, CoM relative to it), <prefix>com-trajectory.svg (Fig. 5: the relative CoM in the x-y plane), <prefix>snapshots.svg (Fig. 6) and <prefix>snapshots.csv (episode, return, time, link, shade, kind, points: the side view of every snapshot in world metres, for `skyrs plot`) into the run directory, for the best episode so far, the last one, or every one.",
-        ports: vec![
-            PortSpec::slot(
-                "stepped",
-                PortType::Any,
-                "a physics step was taken (connect the simulator's `stepped`)",
-            )
-            .required(),
-            PortSpec::slot(
-                "episode_start",
-                PortType::Any,
-                "start recording (connect the manager's episode_start after the simulator's reset)",
-            )
-            .required(),
-            PortSpec::slot(
-                "episode_end",
-                PortType::Int,
-                "the episode ended: write files (connect the manager's episode_end)",
-            )
-            .required(),
-            PortSpec::input(
-                "observation",
-                PortType::object::<Observation>(),
-                "the simulator's observation",
-            )
-            .required(),
-            PortSpec::input(
-                "robot",
-                PortType::object::<crate::Robot>(),
-                "the model, for the snapshots (unconnected: no snapshots.svg)",
-            ),
-            PortSpec::input(
-                "return",
-                PortType::Real,
-                "the episode's return, to pick the best episode (e.g. RewardAccumulator.sum)",
-            ),
-            PortSpec::input(
-                "reference",
-                PortType::object::<BalanceReference>(),
-                "the primitives' reference, for the stance mode shown by replay.html",
-            ),
-            PortSpec::input(
-                "primitive",
-                PortType::Text,
-                "the running primitive's name, shown by replay.html (the primitives' `running`)",
-            ),
-        ],
-        config: vec![
-            ConfigKey::int("every", 10, "physics steps between CoM samples"),
-            ConfigKey::real(
-                "snapshot_interval",
-                1.0,
-                "simulated seconds between snapshots",
-            ),
-            ConfigKey::int(
-                "max_snapshots",
-                12,
-                "snapshots in snapshots.svg at most (snapshots.csv has every one of the episode)",
-            ),
-            ConfigKey::real(
-                "spacing",
-                0.6,
-                "distance between snapshots in the strip (m)",
-            ),
-            ConfigKey::str(
-                "which",
-                "best",
-                "\"best\" (highest return so far; needs `return`), \"last\", or \"all\" (files named <prefix>episode-N-...)",
-            ),
-            ConfigKey::str("prefix", "", "prefix of the file names"),
-            ConfigKey::real(
-                "replay_fps",
-                25.0,
-                "frames per simulated second in <prefix>replay.html (0: no replay page; needs `robot`)",
-            ),
-        ],
-    }
+#[derive(Ports)]
+enum Port {
+    /// a physics step was taken (connect the simulator's `stepped`)
+    #[port(slot, Any, required)]
+    Stepped,
+    /// start recording (connect the manager's episode_start after the simulator's reset)
+    #[port(slot, Any, required)]
+    EpisodeStart,
+    /// the episode ended: write files (connect the manager's episode_end)
+    #[port(slot, Int, required)]
+    EpisodeEnd,
+    /// the simulator's observation
+    #[port(input, PortType::object::<Observation>(), required)]
+    Observation,
+    /// the model, for the snapshots (unconnected: no snapshots.svg)
+    #[port(input, PortType::object::<Robot>())]
+    Robot,
+    /// the episode's return, to pick the best episode (e.g. RewardAccumulator.sum)
+    #[port(input, Real)]
+    Return,
+    /// the primitives' reference, for the stance mode shown by replay.html
+    #[port(input, PortType::object::<BalanceReference>())]
+    Reference,
+    /// the running primitive's name, shown by replay.html (the primitives' `running`)
+    #[port(input, Text)]
+    Primitive,
 }
 
-#[derive(serde::Deserialize)]
+#[derive(ModuleConfig, serde::Deserialize)]
 struct Cfg {
+    /// physics steps between CoM samples
+    #[config(default = 10)]
     every: i64,
+    /// simulated seconds between snapshots
+    #[config(default = 1.0)]
     snapshot_interval: f64,
+    /// snapshots in snapshots.svg at most (snapshots.csv has every one of the episode)
+    #[config(default = 12)]
     max_snapshots: i64,
+    /// distance between snapshots in the strip (m)
+    #[config(default = 0.6)]
     spacing: f64,
+    /// "best" (highest return so far; needs `return`), "last", or "all" (files named <prefix>episode-N-...)
+    #[config(default = "best")]
     which: String,
+    /// prefix of the file names
+    #[config(default = "")]
     prefix: String,
+    /// frames per simulated second in <prefix>replay.html (0: no replay page; needs `robot`)
+    #[config(default = 25.0)]
     replay_fps: f64,
+}
+
+pub fn spec() -> ModuleSpec {
+    ModuleSpec::declare::<Port, Cfg>(
+        "TrajectoryRecorder",
+        "Records the CoM every `every` physics steps and side-view snapshots every `snapshot_interval` s; at the end of an episode writes <prefix>trajectory.csv (time, com_x, com_y, com_z, feet_x, feet_y, rel_x, rel_y: world CoM, midpoint of the soles, CoM relative to it), <prefix>com-trajectory.svg (Fig. 5: the relative CoM in the x-y plane), <prefix>snapshots.svg (Fig. 6) and <prefix>snapshots.csv (episode, return, time, link, shade, kind, points: the side view of every snapshot in world metres, for `skyrs plot`) into the run directory, for the best episode so far, the last one, or every one.",
+    )
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -125,7 +83,7 @@ enum Which {
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let c: Cfg = args.config.deserialize()?;
+    let c = Cfg::from_config(args.config)?;
     if c.every < 1 {
         return Err(ConfigError::at("every", "must be at least 1"));
     }
@@ -248,14 +206,17 @@ impl<'a> Shows<'a> {
     fn read(ctx: &'a dyn Context) -> Shows<'a> {
         Shows {
             support: ctx
-                .input(REFERENCE)
+                .get(Port::Reference)
                 .and_then(|v| v.downcast_ref::<BalanceReference>())
                 .map_or(Support::Double, |r| r.support),
-            primitive: match ctx.input(PRIMITIVE) {
+            primitive: match ctx.get(Port::Primitive) {
                 Some(Value::Text(t)) => t.as_str(),
                 _ => "",
             },
-            ret: ctx.input(RETURN).and_then(Value::as_real).unwrap_or(0.0),
+            ret: ctx
+                .get(Port::Return)
+                .and_then(Value::as_real)
+                .unwrap_or(0.0),
         }
     }
 }
@@ -310,7 +271,7 @@ impl TrajectoryRecorder {
             &format!("{stem}com-trajectory.svg"),
             &svg::com_trajectory(&rel, &title),
         )?;
-        if let Some(robot) = ctx.input(ROBOT).and_then(|v| v.downcast_ref::<Robot>()) {
+        if let Some(robot) = ctx.get(Port::Robot).and_then(|v| v.downcast_ref::<Robot>()) {
             let taken = &rec.snapshots[..rec.used_snapshots];
             let snaps: Vec<(f64, &[Isometry3<f64>])> = taken[..taken.len().min(self.max_snapshots)]
                 .iter()
@@ -342,7 +303,7 @@ impl TrajectoryRecorder {
         let Some(dir) = ctx.out_dir() else {
             return Ok(());
         };
-        let Some(robot) = ctx.input(ROBOT).and_then(|v| v.downcast_ref::<Robot>()) else {
+        let Some(robot) = ctx.get(Port::Robot).and_then(|v| v.downcast_ref::<Robot>()) else {
             return Ok(());
         };
         if self.replay_fps <= 0.0 {
@@ -384,32 +345,33 @@ impl Module for TrajectoryRecorder {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            STEPPED => {
+        match Port::of(slot)? {
+            Port::Stepped => {
                 if !self.recording {
                     return Ok(());
                 }
                 self.steps += 1;
-                let o = object::<Observation>(ctx, OBSERVATION, "observation")?;
+                let o = object::<Observation>(ctx, Port::Observation)?;
                 // Split borrows: `observe` needs `self` mutably while `o` borrows `ctx`.
                 self.observe(o, &Shows::read(ctx), false);
             }
-            EPISODE_START => {
+            Port::EpisodeStart => {
                 self.current.clear();
                 self.steps = 0;
                 self.next_snapshot = 0.0;
                 self.recording = true;
-                let o = object::<Observation>(ctx, OBSERVATION, "observation")?;
+                let o = object::<Observation>(ctx, Port::Observation)?;
                 self.observe(o, &Shows::read(ctx), true);
             }
-            EPISODE_END => {
+            Port::EpisodeEnd => {
                 self.recording = false;
-                self.current.episode = value
-                    .as_int()
-                    .ok_or_else(|| ModuleError::bad_value("episode_end", value))?;
-                self.current.ret = ctx.input(RETURN).and_then(Value::as_real).unwrap_or(0.0);
+                self.current.episode = expect(Port::EpisodeEnd, value)?;
+                self.current.ret = ctx
+                    .get(Port::Return)
+                    .and_then(Value::as_real)
+                    .unwrap_or(0.0);
                 // The final state, if it fell between samples.
-                if let Some(o) = ctx.input(OBSERVATION).and_then(|v| v.downcast_ref()) {
+                if let Some(o) = ctx.get(Port::Observation).and_then(|v| v.downcast_ref()) {
                     let o: &Observation = o;
                     if self.current.samples.last().is_none_or(|s| s[0] != o.time) {
                         self.current.sample(o);
@@ -443,7 +405,7 @@ impl Module for TrajectoryRecorder {
                     }
                 }
             }
-            _ => return Err(ModuleError::bad_value("?", value)),
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }

@@ -4,111 +4,71 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use skyrs_api::{
-    BuildArgs, ConfigError, ConfigKey, Context, Module, ModuleError, ModuleSpec, PortSpec,
-    PortType, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
+    PortType, Ports, Value,
 };
 use skyrs_humanoid::{JointTargets, Model, Observation, PhysicsSettings, SimConfig, Simulator};
 
 use crate::{Robot, copy_observation, object, publish_in_place};
 
-const RESET: usize = 0;
-const STEP: usize = 1;
-const TARGETS: usize = 2;
-const OBSERVATION: usize = 3;
-const ROBOT: usize = 4;
-const STEPPED: usize = 5;
-
-pub fn spec() -> ModuleSpec {
-    let physics = PhysicsSettings::default();
-    ModuleSpec {
-        type_name: "HumanoidSimulator",
-        doc: "The biped on flat ground (rapier3d multibody, fixed step, joint PD motors). `step` applies the connected joint targets, advances one physics step, updates `observation` in place and emits `stepped`. `reset` rebuilds the standing posture at t = 0.",
-        ports: vec![
-            PortSpec::slot(
-                "reset",
-                PortType::Any,
-                "back to the standing posture, at rest, t = 0 (connect the manager's episode_start first of all)",
-            ),
-            PortSpec::slot(
-                "step",
-                PortType::Any,
-                "apply `targets` and advance one physics step (connect the balancer's `updated`)",
-            ),
-            PortSpec::input(
-                "targets",
-                PortType::object::<JointTargets>(),
-                "joint PD targets (the balancer's `targets`)",
-            )
-            .required(),
-            PortSpec::out(
-                "observation",
-                PortType::object::<Observation>(),
-                "link poses, joint states, CoM and its velocity, foot forces and CoP, torso roll/pitch/yaw, time; updated in place after every step",
-            ),
-            PortSpec::out(
-                "robot",
-                PortType::object::<Robot>(),
-                "the model and the physics constants (dt, gravity), published once",
-            ),
-            PortSpec::signal(
-                "stepped",
-                PortType::Real,
-                "a physics step was taken; payload: dt (s)",
-            ),
-        ],
-        config: vec![
-            ConfigKey::str(
-                "urdf",
-                "models/humanoid.urdf",
-                "robot model; a relative path is looked up in the agent file's folder, then in each folder above it, then in the current folder; \"bundled\" = the model built into skyrs",
-            ),
-            ConfigKey::real("dt", physics.dt, "physics step (s)"),
-            ConfigKey::int(
-                "solver_iterations",
-                physics.solver_iterations as i64,
-                "rapier solver iterations per step",
-            ),
-            ConfigKey::int(
-                "pgs_iterations",
-                physics.pgs_iterations as i64,
-                "rapier's inner PGS passes per solver iteration",
-            ),
-            ConfigKey::real(
-                "friction",
-                physics.friction,
-                "foot-ground friction coefficient",
-            ),
-            ConfigKey::real(
-                "ground_contact_hz",
-                physics.ground_contact_hz,
-                "natural frequency of the ground contacts (Hz)",
-            ),
-            ConfigKey::real(
-                "ground_contact_damping",
-                physics.ground_contact_damping,
-                "damping ratio of the ground contacts",
-            ),
-            ConfigKey::real("gravity", physics.gravity, "gravity along -z (m/s^2)"),
-            ConfigKey::real(
-                "stand_height",
-                skyrs_humanoid::sim::DEFAULT_STAND_HEIGHT,
-                "torso height of the initial standing posture (m)",
-            ),
-        ],
-    }
+#[derive(Ports)]
+enum Port {
+    /// back to the standing posture, at rest, t = 0 (connect the manager's episode_start first of all)
+    #[port(slot, Any)]
+    Reset,
+    /// apply `targets` and advance one physics step (connect the balancer's `updated`)
+    #[port(slot, Any)]
+    Step,
+    /// joint PD targets (the balancer's `targets`)
+    #[port(input, PortType::object::<JointTargets>(), required)]
+    Targets,
+    /// link poses, joint states, CoM and its velocity, foot forces and CoP, torso roll/pitch/yaw, time; updated in place after every step
+    #[port(out, PortType::object::<Observation>())]
+    Observation,
+    /// the model and the physics constants (dt, gravity), published once
+    #[port(out, PortType::object::<Robot>())]
+    Robot,
+    /// a physics step was taken; payload: dt (s)
+    #[port(signal, Real)]
+    Stepped,
 }
 
-#[derive(serde::Deserialize)]
+#[derive(ModuleConfig, serde::Deserialize)]
 struct Cfg {
+    /// robot model; a relative path is looked up in the agent file's folder, then in each folder above it, then in the current folder; "bundled" = the model built into skyrs
+    #[config(default = "models/humanoid.urdf")]
     urdf: String,
+    /// physics step (s)
+    #[config(default = PhysicsSettings::default().dt)]
     dt: f64,
+    /// rapier solver iterations per step
+    #[config(default = PhysicsSettings::default().solver_iterations as i64)]
     solver_iterations: i64,
+    /// rapier's inner PGS passes per solver iteration
+    #[config(default = PhysicsSettings::default().pgs_iterations as i64)]
     pgs_iterations: i64,
+    /// foot-ground friction coefficient
+    #[config(default = PhysicsSettings::default().friction)]
     friction: f64,
+    /// natural frequency of the ground contacts (Hz)
+    #[config(default = PhysicsSettings::default().ground_contact_hz)]
     ground_contact_hz: f64,
+    /// damping ratio of the ground contacts
+    #[config(default = PhysicsSettings::default().ground_contact_damping)]
     ground_contact_damping: f64,
+    /// gravity along -z (m/s^2)
+    #[config(default = PhysicsSettings::default().gravity)]
     gravity: f64,
+    /// torso height of the initial standing posture (m)
+    #[config(default = skyrs_humanoid::sim::DEFAULT_STAND_HEIGHT)]
     stand_height: f64,
+}
+
+pub fn spec() -> ModuleSpec {
+    ModuleSpec::declare::<Port, Cfg>(
+        "HumanoidSimulator",
+        "The biped on flat ground (rapier3d multibody, fixed step, joint PD motors). `step` applies the connected joint targets, advances one physics step, updates `observation` in place and emits `stepped`. `reset` rebuilds the standing posture at t = 0.",
+    )
 }
 
 /// Finds `urdf`: as given if absolute; otherwise relative to `base` (the agent's folder), then
@@ -141,7 +101,7 @@ pub fn find_urdf(urdf: &str, base: Option<&Path>) -> Result<PathBuf, Vec<PathBuf
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
-    let cfg: Cfg = args.config.deserialize()?;
+    let cfg = Cfg::from_config(args.config)?;
     let model = if cfg.urdf == "bundled" {
         Model::bundled()
     } else {
@@ -205,9 +165,9 @@ impl Module for HumanoidSimulator {
             dt: self.sim.dt(),
             gravity: self.sim.config().physics.gravity,
         };
-        ctx.publish(ROBOT, Value::Object(Arc::new(robot)));
-        ctx.publish(
-            OBSERVATION,
+        ctx.set(Port::Robot, Value::Object(Arc::new(robot)));
+        ctx.set(
+            Port::Observation,
             Value::Object(Arc::new(self.sim.observation().clone())),
         );
         Ok(())
@@ -216,21 +176,31 @@ impl Module for HumanoidSimulator {
     fn on_signal(
         &mut self,
         slot: usize,
-        value: &Value,
+        _: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        match slot {
-            STEP => {
-                let targets = object::<JointTargets>(ctx, TARGETS, "targets")?;
+        match Port::of(slot)? {
+            Port::Step => {
+                let targets = object::<JointTargets>(ctx, Port::Targets)?;
                 self.sim.step(targets);
-                publish_in_place(ctx, OBSERVATION, self.sim.observation(), copy_observation);
-                ctx.emit(STEPPED, Value::Real(self.sim.dt()));
+                publish_in_place(
+                    ctx,
+                    Port::Observation,
+                    self.sim.observation(),
+                    copy_observation,
+                );
+                ctx.send(Port::Stepped, self.sim.dt());
             }
-            RESET => {
+            Port::Reset => {
                 self.sim.reset();
-                publish_in_place(ctx, OBSERVATION, self.sim.observation(), copy_observation);
+                publish_in_place(
+                    ctx,
+                    Port::Observation,
+                    self.sim.observation(),
+                    copy_observation,
+                );
             }
-            _ => return Err(ModuleError::bad_value("?", value)),
+            other => return Err(other.unhandled()),
         }
         Ok(())
     }

@@ -9,8 +9,8 @@ use std::path::Path;
 use std::sync::Mutex;
 
 use skyrs_api::{
-    BuildArgs, ConfigError, Context, Module, ModuleError, ModuleSpec, PortSpec, PortType, Registry,
-    RunInfo, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleError, ModuleSpec, Ports, Registry, RunInfo,
+    Value,
 };
 use skyrs_framework::{LoadOptions, NoPlugins, load_agent_text};
 use skyrs_humanoid::{EnvConfig, GaitConfig, HumanoidEnv, Model, ScriptedGait, TaskConfig};
@@ -33,16 +33,18 @@ struct Probe {
     deltas: Vec<Option<u64>>,
 }
 
+#[derive(Ports)]
+enum Port {
+    /// a physics step
+    #[port(slot, Any)]
+    Stepped,
+    /// an action ended
+    #[port(slot, Any)]
+    Boundary,
+}
+
 fn probe_spec() -> ModuleSpec {
-    ModuleSpec {
-        type_name: "AllocProbe",
-        doc: "test only",
-        ports: vec![
-            PortSpec::slot("stepped", PortType::Any, "a physics step"),
-            PortSpec::slot("boundary", PortType::Any, "an action ended"),
-        ],
-        config: vec![],
-    }
+    ModuleSpec::declare::<Port, ()>("AllocProbe", "test only")
 }
 
 fn build_probe(_: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
@@ -61,13 +63,14 @@ impl Module for Probe {
         _: &mut dyn Context,
     ) -> Result<(), ModuleError> {
         let now = allocations();
-        if slot == 0 {
-            let d = now - self.last;
-            self.deltas.push((!self.boundary).then_some(d));
-            self.boundary = false;
-            self.last = allocations();
-        } else {
-            self.boundary = true;
+        match Port::of(slot)? {
+            Port::Stepped => {
+                let d = now - self.last;
+                self.deltas.push((!self.boundary).then_some(d));
+                self.boundary = false;
+                self.last = allocations();
+            }
+            Port::Boundary => self.boundary = true,
         }
         Ok(())
     }
