@@ -84,6 +84,20 @@
 //! let keys: Vec<&str> = spec.config.iter().map(|k| k.name).collect();
 //! assert_eq!(keys, ["file", "step"]);
 //! ```
+//!
+//! Any other two ports of one name are refused when the module compiles:
+//!
+//! ```compile_fail
+//! #[derive(skyrs_api::Ports)]
+//! enum Port {
+//!     /// a tick
+//!     #[port(signal, Unit)]
+//!     Tick,
+//!     /// a tick
+//!     #[port(slot, Unit, name = "tick")]
+//!     TickIn,
+//! }
+//! ```
 
 use crate::config::{Config, ConfigError, ConfigKey, ConfigType, ConfigValue};
 use crate::module::{Context, ModuleError, ModuleSpec};

@@ -119,10 +119,7 @@ pub fn copy_observation(dst: &mut Observation, src: &Observation) {
 }
 
 /// The object of type `T` read from input `port`, or an error naming the port.
-pub(crate) fn object<'a, T: 'static>(
-    ctx: &'a dyn Context,
-    port: impl Ports,
-) -> Result<&'a T, ModuleError> {
+pub(crate) fn object<T: 'static>(ctx: &dyn Context, port: impl Ports) -> Result<&T, ModuleError> {
     match ctx.get(port) {
         Some(v) => v.downcast_ref::<T>().ok_or_else(|| {
             ModuleError::new(format!(
