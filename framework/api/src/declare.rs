@@ -74,7 +74,60 @@
 //! `#[config(default = EXPR)]` for a default (no default: the key must be given). A field whose
 //! Rust type is read through serde from a string or a block (an enum, a nested struct) names
 //! its config type: `#[config(ty = Str, default = "replacing")]`. Derive `serde::Deserialize`
-//! on the same struct: [`ModuleConfig::from_config`] reads it.
+//! on the same struct: [`ModuleConfig::from_config`] reads it. A field marked
+//! `#[config(flatten)]` (with `#[serde(flatten)]`) is a struct deriving `ModuleConfig` whose
+//! keys are the module's own, where the field stands: keys shared by several module types.
+//!
+//! ```
+//! use skyrs_api::{ModuleConfig, ModuleSpec, Ports};
+//!
+//! #[derive(Ports)]
+//! enum Port {
+//!     /// the latest state
+//!     #[port(out, Vector)]
+//!     State,
+//!     /// a new state
+//!     #[port(signal, Vector, name = "state")]
+//!     StateChanged,
+//! }
+//!
+//! /// Keys several module types share.
+//! #[derive(ModuleConfig, serde::Deserialize)]
+//! struct Shared {
+//!     /// step length (m)
+//!     #[config(default = 0.1)]
+//!     step: f64,
+//! }
+//!
+//! #[derive(ModuleConfig, serde::Deserialize)]
+//! struct Cfg {
+//!     /// input file
+//!     #[config(default = "")]
+//!     file: String,
+//!     #[serde(flatten)]
+//!     #[config(flatten)]
+//!     shared: Shared,
+//! }
+//!
+//! let spec = ModuleSpec::declare::<Port, Cfg>("Stepper", "Steps.");
+//! assert_eq!([spec.ports[0].name, spec.ports[1].name], ["state", "state"]);
+//! let keys: Vec<&str> = spec.config.iter().map(|k| k.name).collect();
+//! assert_eq!(keys, ["file", "step"]);
+//! ```
+//!
+//! Two ports of one name and kind are refused when the module compiles:
+//!
+//! ```compile_fail
+//! #[derive(skyrs_api::Ports)]
+//! enum Port {
+//!     /// a tick
+//!     #[port(slot, Unit)]
+//!     Tick,
+//!     /// another tick
+//!     #[port(slot, Unit, name = "tick")]
+//!     TickIn,
+//! }
+//! ```
 
 use crate::config::{Config, ConfigError, ConfigKey, ConfigType, ConfigValue};
 use crate::module::{Context, ModuleError, ModuleSpec};
