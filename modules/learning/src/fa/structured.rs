@@ -250,7 +250,6 @@ impl ActionValue for StructuredFa {
     }
 }
 
-/// How many sub-spaces the module can take (ports `sub0` …).
 /// StructuredFA's ports.
 #[derive(Ports)]
 enum Port {
