@@ -258,6 +258,33 @@ fn a_panicking_plugin_module_fails_the_run_and_keeps_the_episodes_written_before
 }
 
 #[test]
+fn load_searches_the_folders_above_an_agent_given_by_its_bare_file_name() {
+    build_plugins();
+    // A cargo project with its plugin in target/debug and the agent in a subfolder, run from
+    // that subfolder as `skyrs check agent.agent`: the agent's folder is the empty path.
+    let project = scratch("bare-name");
+    let target = project.join("target/debug");
+    std::fs::create_dir_all(&target).unwrap();
+    // A name found nowhere else (not next to the skyrs binary).
+    let file = format!(
+        "{}project_tiles{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
+    std::fs::copy(plugin_file("skyrs-tile-coding"), target.join(&file)).unwrap();
+    let agents = project.join("agents");
+    std::fs::create_dir_all(&agents).unwrap();
+    maze_agent(&agents, "project_tiles", "");
+    let o = skyrs()
+        .current_dir(&agents)
+        .args(["check", "agent.agent"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::remove_dir_all(&project).unwrap();
+}
+
+#[test]
 fn a_plugin_type_name_that_is_taken_is_refused_and_loading_a_file_twice_is_harmless() {
     build_plugins();
     let dir = scratch("duplicate");

@@ -275,7 +275,14 @@ impl DylibLoader {
         } else {
             ("release", "debug")
         };
-        let absolute = std::path::absolute(base).unwrap_or_else(|_| base.to_path_buf());
+        // An agent given by its bare file name has the folder `""` (`Path::parent` of
+        // `x.agent`), which `absolute` refuses: it is the current folder.
+        let here = if base.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            base
+        };
+        let absolute = std::path::absolute(here).unwrap_or_else(|_| here.to_path_buf());
         for ancestor in absolute.ancestors() {
             add(ancestor.join("target").join(first));
             add(ancestor.join("target").join(second));
@@ -617,6 +624,26 @@ mod tests {
         };
         assert!(compare_abi(&plugin, &host(), Path::new("p")).is_err());
         assert_eq!(compare_abi(&host(), &host(), Path::new("p")), Ok(()));
+    }
+
+    #[test]
+    fn an_agent_in_the_current_folder_searches_the_folders_above_it() {
+        // `skyrs run x.agent` from the agent's folder: the loading file's folder is `""`.
+        let loader = DylibLoader::default();
+        let e = loader
+            .resolve("nothing", Some(Path::new("")), &SearchPath::default())
+            .unwrap_err();
+        let PluginError::NotFound { looked_in, .. } = &e else {
+            panic!("{e}")
+        };
+        let here = std::env::current_dir().unwrap();
+        for dir in [&here, here.parent().unwrap(), Path::new("/")] {
+            assert!(
+                looked_in.contains(&dir.join("target").join("release")),
+                "{} not searched: {looked_in:?}",
+                dir.display()
+            );
+        }
     }
 
     #[test]
