@@ -1,6 +1,7 @@
 //! Plugins end to end: the example plugin's agent against its golden output, and every way a
-//! `load` can fail (missing file, not a plugin, another API version, a duplicate type name, a
-//! module that panics) as a clear one-line cause with exit code 1 or 2, never a crash.
+//! `load` can fail (missing file, not a plugin, another API version, a duplicate type name, two
+//! ports of one name, a module that panics) as a clear one-line cause with exit code 1 or 2,
+//! never a crash.
 //!
 //! The plugin crates are workspace members; each test first builds them (once per test
 //! process) with the profile and target folder of the `skyrs` binary under test, so that the
@@ -10,11 +11,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
-const PLUGIN_CRATES: [&str; 4] = [
+const PLUGIN_CRATES: [&str; 5] = [
     "skyrs-tile-coding",
     "skyrs-fixture-not-a-plugin",
     "skyrs-fixture-wrong-abi",
     "skyrs-fixture-panicky",
+    "skyrs-fixture-duplicate-ports",
 ];
 
 fn repo() -> PathBuf {
@@ -254,6 +256,23 @@ fn a_panicking_plugin_module_fails_the_run_and_keeps_the_episodes_written_before
         "{episodes}"
     );
     assert!(out.join("agent.resolved").is_file());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_plugin_type_with_two_ports_of_one_name_is_refused_at_the_load() {
+    build_plugins();
+    let dir = scratch("duplicate-ports");
+    let lib = plugin_file("skyrs-fixture-duplicate-ports");
+    let agent = maze_agent(&dir, lib.to_str().unwrap(), "");
+    let o = skyrs().arg("check").arg(&agent).output().unwrap();
+    assert_failed(
+        &o,
+        2,
+        "is refused: module type `Twice` declares two slot ports named `reward` (ports 0 and 2)",
+    );
+    let err = stderr(&o);
+    assert!(err.contains("agent.agent:1:1"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -18,7 +18,7 @@ pub use module::{
     RUN_FILES, RunInfo, SharedFactory, check_run_file_name,
 };
 pub use port::{PortKind, PortSpec};
-pub use registry::Registry;
+pub use registry::{RegisterError, Registry};
 pub use rng::{ModuleRng, RngState, derive_seed, rng_from_seed};
 pub use schedule::Schedule;
 pub use value::{Action, PortType, Record, Value};

@@ -18,7 +18,8 @@
 //! - Panics inside a plugin are caught in the plugin (see `skyrs_api::plugin`) and arrive as
 //!   errors; the runtime names the module and the port.
 //! - Loading the same file twice is a no-op; a module type name that is already registered
-//!   (built in, or by another plugin) is refused, and the plugin registers nothing.
+//!   (built in, or by another plugin) is refused, as is a module type the registry refuses
+//!   (two ports of one name and kind), and the plugin registers nothing.
 
 use crate::agent::PluginLoader;
 use crate::diag::Diagnostic;
@@ -26,8 +27,8 @@ use crate::script::resolve::{LoadDecl, SearchPath};
 use libloading::Library;
 use skyrs_api::plugin::{self as abi, RegisterFn, symbols};
 use skyrs_api::{
-    BuildArgs, ConfigError, Context, Module, ModuleError, ModuleType, Registry, SharedFactory,
-    Value,
+    BuildArgs, ConfigError, Context, Module, ModuleError, ModuleType, RegisterError, Registry,
+    SharedFactory, Value,
 };
 use std::env::consts::{DLL_PREFIX, DLL_SUFFIX};
 use std::ffi::{CStr, c_char};
@@ -89,6 +90,8 @@ pub enum PluginError {
         type_name: String,
         owner: String,
     },
+    /// A module type the registry refuses (e.g. two ports of one name and kind).
+    BadType { path: PathBuf, message: String },
 }
 
 impl fmt::Display for PluginError {
@@ -139,6 +142,9 @@ impl fmt::Display for PluginError {
                 "plugin `{}` registers module type `{type_name}`, which {owner} already registers",
                 path.display()
             ),
+            PluginError::BadType { path, message } => {
+                write!(f, "plugin `{}` is refused: {message}", path.display())
+            }
         }
     }
 }
@@ -173,6 +179,9 @@ impl PluginError {
             PluginError::Register { .. } => "fix the plugin's `register` function".into(),
             PluginError::Duplicate { .. } => {
                 "module type names are global: rename the plugin's type".into()
+            }
+            PluginError::BadType { .. } => {
+                "fix the module type's declaration (`spec()`) in the plugin and rebuild it".into()
             }
         }
     }
@@ -333,40 +342,59 @@ impl DylibLoader {
             path: canonical.clone(),
             message,
         })?;
-        for t in &types {
-            if registry.get(t.spec.type_name).is_some() {
-                let owner = self
-                    .loaded
-                    .iter()
-                    .find(|p| p.types.contains(&t.spec.type_name))
-                    .map_or("skyrs (built in)".to_string(), |p| {
-                        format!("plugin `{}`", p.path.display())
-                    });
-                return Err(PluginError::Duplicate {
-                    path: canonical,
-                    type_name: t.spec.type_name.to_string(),
-                    owner,
-                });
-            }
-        }
         let library = Arc::new(library);
-        let names = types.iter().map(|t| t.spec.type_name).collect();
+        // Into a copy, so that a refused type leaves the registry as it was: all or nothing.
+        let mut trial = registry.clone();
+        let mut names = Vec::with_capacity(types.len());
         for t in types {
+            let type_name = t.spec.type_name;
             let factory = PluginFactory {
                 inner: t.factory,
                 library: library.clone(),
             };
             let shared: SharedFactory = Arc::new(move |args: &BuildArgs| factory.build(args));
-            registry
-                .register_shared(t.spec, shared)
-                .expect("duplicates were checked above");
+            if let Err(e) = trial.register_shared(t.spec, shared) {
+                return Err(self.refusal(e, &canonical, &names));
+            }
+            names.push(type_name);
         }
+        *registry = trial;
         self.loaded.push(LoadedPlugin {
             path: canonical,
             types: names,
             library,
         });
         Ok(self.loaded.len() - 1)
+    }
+}
+
+impl DylibLoader {
+    /// Why the registry refused one of the types of the plugin at `path` (`earlier`: the
+    /// plugin's types before it). The texts are copied: the plugin may be unloaded next.
+    fn refusal(&self, e: RegisterError, path: &Path, earlier: &[&str]) -> PluginError {
+        match e {
+            RegisterError::DuplicateType(type_name) => {
+                let owner = if earlier.contains(&type_name) {
+                    "the plugin itself".to_string()
+                } else {
+                    self.loaded
+                        .iter()
+                        .find(|p| p.types.contains(&type_name))
+                        .map_or("skyrs (built in)".to_string(), |p| {
+                            format!("plugin `{}`", p.path.display())
+                        })
+                };
+                PluginError::Duplicate {
+                    path: path.to_path_buf(),
+                    type_name: type_name.to_string(),
+                    owner,
+                }
+            }
+            other => PluginError::BadType {
+                path: path.to_path_buf(),
+                message: other.to_string(),
+            },
+        }
     }
 }
 
