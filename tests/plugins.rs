@@ -1,7 +1,7 @@
 //! Plugins end to end: the example plugin's agent against its golden output, and every way a
 //! `load` can fail (missing file, not a plugin, another API version, a duplicate type name, two
-//! ports of one name, a module that panics) as a clear one-line cause with exit code 1 or 2,
-//! never a crash.
+//! ports of one name, a module that panics, a module that misuses its `Context`) as a clear
+//! one-line cause with exit code 1 or 2, never a crash.
 //!
 //! The plugin crates are workspace members; each test first builds them (once per test
 //! process) with the profile and target folder of the `skyrs` binary under test, so that the
@@ -11,11 +11,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
-const PLUGIN_CRATES: [&str; 5] = [
+const PLUGIN_CRATES: [&str; 6] = [
     "skyrs-tile-coding",
     "skyrs-fixture-not-a-plugin",
     "skyrs-fixture-wrong-abi",
     "skyrs-fixture-panicky",
+    "skyrs-fixture-misuse",
     "skyrs-fixture-duplicate-ports",
 ];
 
@@ -257,6 +258,93 @@ fn a_panicking_plugin_module_fails_the_run_and_keeps_the_episodes_written_before
     );
     assert!(out.join("agent.resolved").is_file());
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Every way the `Misuse` fixture misuses its `Context`, and what the run error must say after
+/// `module `bad` failed in `episode_start`: `.
+const MISTAKES: [(&str, &str); 13] = [
+    (
+        "emit-1000",
+        "`emit` on port 1000, but the module has 5 ports (0 to 4)",
+    ),
+    (
+        "publish-past-own-ports",
+        "`publish` on port 5, but the module has 5 ports (0 to 4)",
+    ),
+    (
+        "published-mut-1000",
+        "`published_mut` on port 1000, but the module has 5 ports (0 to 4)",
+    ),
+    (
+        "input-1000",
+        "`input` on port 1000, but the module has 5 ports (0 to 4)",
+    ),
+    (
+        "connections-1000",
+        "`connections` on port 1000, but the module has 5 ports (0 to 4)",
+    ),
+    (
+        "call-1000",
+        "`call` on port 1000, but the module has 5 ports (0 to 4)",
+    ),
+    (
+        "emit-on-slot",
+        "`emit` on port 0 (`episode_start`), which is a slot; `emit` takes a signal",
+    ),
+    (
+        "publish-on-signal",
+        "`publish` on port 1 (`tick`), which is a signal; `publish` takes an out",
+    ),
+    (
+        "input-on-out",
+        "`input` on port 2 (`features`), which is an out; `input` takes an in",
+    ),
+    (
+        "call-on-in",
+        "`call` on port 3 (`level`), which is an in; `call` takes a fn-in",
+    ),
+    (
+        "real-on-vector",
+        "`publish` of `f64` on out `features`, which carries `Vec<f64>`",
+    ),
+    (
+        "vector-on-real",
+        "`emit` of `Vec<f64>` on signal `tick`, which carries `f64`",
+    ),
+    (
+        "call-with-real",
+        "`call` with a `f64` argument on fn-in `feature_fn`, which takes `Vec<f64>`",
+    ),
+];
+
+#[test]
+fn a_plugin_module_that_misuses_its_context_fails_the_run_cleanly() {
+    build_plugins();
+    let lib = plugin_file("skyrs-fixture-misuse");
+    for (mistake, says) in MISTAKES {
+        let dir = scratch(&format!("misuse-{mistake}"));
+        let agent = maze_agent(
+            &dir,
+            lib.to_str().unwrap(),
+            &format!(
+                "module Misuse bad\nbad.config = {{ mistake = \"{mistake}\" }}\nconnect manager.episode_start, bad.episode_start\n"
+            ),
+        );
+        let out = dir.join("run");
+        let o = run(&agent, &out);
+        // Not 134 (abort: a host panic unwinding into the plugin), not 101 (a host panic).
+        assert_failed(
+            &o,
+            1,
+            &format!("module `bad` failed in `episode_start`: {says}"),
+        );
+        let err = stderr(&o);
+        assert!(!err.contains("panicked"), "{mistake}: {err}");
+        // Episode 0 ran before the mistake (at the start of episode 1) and was logged.
+        let episodes = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+        assert_eq!(episodes.lines().count(), 2, "{mistake}:\n{episodes}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
 
 #[test]

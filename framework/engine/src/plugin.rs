@@ -16,7 +16,9 @@
 //!   live; the loader itself never unloads one (values a plugin made, e.g. `Value::Object`,
 //!   may outlive its modules).
 //! - Panics inside a plugin are caught in the plugin (see `skyrs_api::plugin`) and arrive as
-//!   errors; the runtime names the module and the port.
+//!   errors; the runtime names the module and the port. Panics in host code that a plugin's
+//!   module reaches through its `Context` (a module it calls, the progress display) are caught
+//!   on the host's side ([`HostContext`]): unwinding into the plugin would abort the process.
 //! - Loading the same file twice is a no-op; a module type name that is already registered
 //!   (built in, or by another plugin) is refused, as is a module type the registry refuses
 //!   (two ports of one name and kind), and the plugin registers nothing.
@@ -27,9 +29,10 @@ use crate::script::resolve::{LoadDecl, SearchPath};
 use libloading::Library;
 use skyrs_api::plugin::{self as abi, RegisterFn, symbols};
 use skyrs_api::{
-    BuildArgs, ConfigError, Context, Module, ModuleError, ModuleType, RegisterError, Registry,
-    SharedFactory, Value,
+    BuildArgs, ConfigError, Context, Module, ModuleError, ModuleType, Progress, RegisterError,
+    Registry, RunInfo, SharedFactory, Value,
 };
+use std::cell::RefCell;
 use std::env::consts::{DLL_PREFIX, DLL_SUFFIX};
 use std::ffi::{CStr, c_char};
 use std::fmt;
@@ -520,16 +523,33 @@ impl PluginFactory {
 
 /// A module from a plugin, holding the library so that it stays loaded while the module lives.
 /// (Panics are already caught inside the plugin, by the guard `export_plugin!` puts around
-/// every module.)
+/// every module; panics in host code it calls back into, by [`HostContext`].)
 struct PluginModule {
     // Field order is drop order: the module (whose drop code is in the library) goes first.
     inner: Box<dyn Module>,
     _library: Arc<Library>,
 }
 
+impl PluginModule {
+    /// Runs one method of the plugin's module with the context behind a [`HostContext`]; a
+    /// panic caught there fails the method, whatever the module returned.
+    fn with_host<T>(
+        &mut self,
+        ctx: &mut dyn Context,
+        f: impl FnOnce(&mut dyn Module, &mut dyn Context) -> Result<T, ModuleError>,
+    ) -> Result<T, ModuleError> {
+        let mut host = HostContext::new(ctx);
+        let result = f(self.inner.as_mut(), &mut host);
+        match host.panic.into_inner() {
+            Some(panic) => Err(ModuleError::new(panic)),
+            None => result,
+        }
+    }
+}
+
 impl Module for PluginModule {
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        self.inner.start(ctx)
+        self.with_host(ctx, |m, ctx| m.start(ctx))
     }
     fn on_signal(
         &mut self,
@@ -537,7 +557,7 @@ impl Module for PluginModule {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
-        self.inner.on_signal(slot, value, ctx)
+        self.with_host(ctx, |m, ctx| m.on_signal(slot, value, ctx))
     }
     fn call(
         &mut self,
@@ -545,10 +565,10 @@ impl Module for PluginModule {
         arg: &Value,
         ctx: &mut dyn Context,
     ) -> Result<Value, ModuleError> {
-        self.inner.call(port, arg, ctx)
+        self.with_host(ctx, |m, ctx| m.call(port, arg, ctx))
     }
     fn finish(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        self.inner.finish(ctx)
+        self.with_host(ctx, |m, ctx| m.finish(ctx))
     }
     fn save_state(&self) -> Option<serde_json::Value> {
         self.inner.save_state()
@@ -561,6 +581,113 @@ impl Module for PluginModule {
     }
     fn load_params(&mut self, params: &serde_json::Value) -> Result<(), ModuleError> {
         self.inner.load_params(params)
+    }
+}
+
+/// The host's `Context` as a plugin's module sees it.
+///
+/// Every `Context` method a plugin calls runs host code. A panic there must not unwind into the
+/// plugin: the plugin's copy of the standard library cannot catch it ("Rust cannot catch
+/// foreign exceptions") and the process aborts. So each call is guarded here, on the host's
+/// side, with the host's `catch_unwind`. The runtime's own context does not panic on a bad
+/// port (it reports it as a run error); what is left is code it runs for the plugin: modules
+/// reached through `call`, and the progress display. A caught panic fails the plugin's method
+/// when it returns, and from then on the context does nothing (the run is ending).
+struct HostContext<'c> {
+    inner: &'c mut dyn Context,
+    /// The first panic caught, as `skyrs panicked at FILE:LINE:COL: MESSAGE (in `emit`)`.
+    panic: RefCell<Option<String>>,
+    /// What `published_mut` lends after a panic.
+    scratch: Value,
+}
+
+impl<'c> HostContext<'c> {
+    fn new(inner: &'c mut dyn Context) -> Self {
+        Self {
+            inner,
+            panic: RefCell::new(None),
+            scratch: Value::Unit,
+        }
+    }
+}
+
+/// Runs `f` (host code) and records a panic in it in `panic`; `None` if it panicked or an
+/// earlier call did.
+fn guarded<T>(panic: &RefCell<Option<String>>, what: &str, f: impl FnOnce() -> T) -> Option<T> {
+    if panic.borrow().is_some() {
+        return None;
+    }
+    abi::guard(f)
+        .map_err(|caught| {
+            *panic.borrow_mut() = Some(format!(
+                "skyrs {caught} (in `{what}`, called by the plugin's module)"
+            ));
+        })
+        .ok()
+}
+
+impl Context for HostContext<'_> {
+    fn emit(&mut self, signal: usize, value: Value) {
+        let Self { inner, panic, .. } = self;
+        guarded(panic, "emit", move || inner.emit(signal, value));
+    }
+
+    fn publish(&mut self, out: usize, value: Value) {
+        let Self { inner, panic, .. } = self;
+        guarded(panic, "publish", move || inner.publish(out, value));
+    }
+
+    fn published_mut(&mut self, out: usize) -> &mut Value {
+        let Self {
+            inner,
+            panic,
+            scratch,
+        } = self;
+        match guarded(panic, "published_mut", move || inner.published_mut(out)) {
+            Some(value) => value,
+            None => {
+                *scratch = Value::Unit;
+                scratch
+            }
+        }
+    }
+
+    fn input_at(&self, input: usize, connection: usize) -> Option<&Value> {
+        guarded(&self.panic, "input", || {
+            self.inner.input_at(input, connection)
+        })
+        .flatten()
+    }
+
+    fn connections(&self, port: usize) -> usize {
+        guarded(&self.panic, "connections", || self.inner.connections(port)).unwrap_or(0)
+    }
+
+    fn call(&mut self, input: usize, arg: &Value) -> Result<Value, ModuleError> {
+        let Self { inner, panic, .. } = self;
+        guarded(panic, "call", move || inner.call(input, arg)).unwrap_or_else(|| {
+            Err(ModuleError::new(
+                "the call was not made: skyrs failed (see the run's error)",
+            ))
+        })
+    }
+
+    fn stop_run(&mut self) {
+        let Self { inner, panic, .. } = self;
+        guarded(panic, "stop_run", move || inner.stop_run());
+    }
+
+    // Field reads, which cannot panic.
+    fn run_info(&self) -> &RunInfo {
+        self.inner.run_info()
+    }
+    fn module_name(&self) -> &str {
+        self.inner.module_name()
+    }
+
+    fn progress(&mut self, progress: Progress) {
+        let Self { inner, panic, .. } = self;
+        guarded(panic, "progress", move || inner.progress(progress));
     }
 }
 
@@ -671,6 +798,85 @@ mod tests {
                 "{} not searched: {looked_in:?}",
                 dir.display()
             );
+        }
+    }
+
+    /// A `Context` whose every method panics, standing in for host code that panics.
+    struct Panicking;
+    impl Context for Panicking {
+        fn emit(&mut self, _: usize, _: Value) {
+            panic!("emit broke")
+        }
+        fn publish(&mut self, _: usize, _: Value) {
+            panic!("publish broke")
+        }
+        fn published_mut(&mut self, _: usize) -> &mut Value {
+            panic!("published_mut broke")
+        }
+        fn input_at(&self, _: usize, _: usize) -> Option<&Value> {
+            panic!("input broke")
+        }
+        fn connections(&self, _: usize) -> usize {
+            panic!("connections broke")
+        }
+        fn call(&mut self, _: usize, _: &Value) -> Result<Value, ModuleError> {
+            panic!("call broke")
+        }
+        fn stop_run(&mut self) {
+            panic!("stop_run broke")
+        }
+        fn run_info(&self) -> &RunInfo {
+            unreachable!()
+        }
+        fn module_name(&self) -> &str {
+            unreachable!()
+        }
+        fn progress(&mut self, _: Progress) {
+            panic!("progress broke")
+        }
+    }
+
+    #[test]
+    fn a_host_panic_reached_from_a_plugin_is_caught_on_the_host_side() {
+        let mut inner = Panicking;
+        let mut host = HostContext::new(&mut inner);
+        let e = host.call(0, &Value::Unit).unwrap_err();
+        assert!(e.message.contains("skyrs failed"), "{e}");
+        let panic = host.panic.borrow().clone().expect("recorded");
+        assert!(panic.starts_with("skyrs panicked at "), "{panic}");
+        assert!(
+            panic.ends_with(": call broke (in `call`, called by the plugin's module)"),
+            "{panic}"
+        );
+        // Later calls do nothing and keep the first panic.
+        host.emit(0, Value::Real(1.0));
+        *host.published_mut(0) = Value::Int(1);
+        assert!(host.input(0).is_none());
+        assert_eq!(host.connections(0), 0);
+        assert_eq!(host.panic.borrow().as_deref(), Some(panic.as_str()));
+        // Each method is guarded, not only the first.
+        for f in [
+            (|h: &mut HostContext| h.emit(0, Value::Unit)) as fn(&mut HostContext),
+            |h| h.publish(0, Value::Unit),
+            |h| *h.published_mut(0) = Value::Unit,
+            |h| assert!(h.input(0).is_none()),
+            |h| assert_eq!(h.connections(0), 0),
+            |h| h.stop_run(),
+            |h| {
+                h.progress(Progress {
+                    episodes_done: 0,
+                    episodes_total: None,
+                    last_return: 0.0,
+                    steps: None,
+                    distance: None,
+                    fell: None,
+                })
+            },
+        ] {
+            let mut inner = Panicking;
+            let mut host = HostContext::new(&mut inner);
+            f(&mut host);
+            assert!(host.panic.borrow().is_some());
         }
     }
 

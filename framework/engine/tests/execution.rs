@@ -415,3 +415,132 @@ fn a_failing_handler_names_module_and_port_and_still_finishes() {
     .unwrap_err();
     assert_eq!(err, "module `f` failed in `in`: boom");
 }
+
+// --- Port misuse: the context checks every index, kind and value type, in every build.
+
+type SignalFn = fn(&mut Scripted, usize, &Value, &mut dyn Context) -> Result<(), ModuleError>;
+type CallFn = fn(&mut Scripted, usize, &Value, &mut dyn Context) -> Result<Value, ModuleError>;
+
+/// `Source` and `Learner` of the cases above, with `Sloppy` (one slot, `in`, whose handler
+/// makes the mistake of the test) and `BadFa` (an `Fa` whose `select` makes one).
+fn misuse_registry(sloppy: SignalFn, bad_fa: CallFn) -> Registry {
+    // Factories are plain functions: this test's handlers reach them through here.
+    thread_local! {
+        static HANDLERS: RefCell<Option<(SignalFn, CallFn)>> = const { RefCell::new(None) };
+    }
+    HANDLERS.with(|h| *h.borrow_mut() = Some((sloppy, bad_fa)));
+    let mut r = registry();
+    r.register(
+        ModuleSpec {
+            type_name: "Sloppy",
+            doc: "misuses a port in its slot",
+            ports: vec![PortSpec::slot("in", PortType::Int, "")],
+            config: vec![],
+        },
+        |a| {
+            let mut m = scripted(a);
+            m.on_signal = HANDLERS.with(|h| h.borrow().expect("set").0);
+            Ok(Box::new(m))
+        },
+    )
+    .unwrap();
+    r.register(
+        ModuleSpec {
+            type_name: "BadFa",
+            ..fa_spec()
+        },
+        |a| {
+            let mut m = scripted(a);
+            m.on_call = HANDLERS.with(|h| h.borrow().expect("set").1);
+            Ok(Box::new(m))
+        },
+    )
+    .unwrap();
+    r
+}
+
+#[test]
+fn a_port_index_past_the_modules_own_ports_is_a_run_error_not_a_write_elsewhere() {
+    // Port 1 of `p` would be port 0 of `t` (the next module) in the global table.
+    let mut r = misuse_registry(
+        |_, _, _, ctx| {
+            ctx.publish(1, Value::Int(1));
+            Ok(())
+        },
+        no_call,
+    );
+    let err = run(
+        &mut r,
+        "module Source s\nmodule Sloppy p\nmodule Source t\nconnect s.go, p.in\n",
+    )
+    .unwrap_err();
+    assert_eq!(
+        err,
+        "module `p` failed in `in`: `publish` on port 1, but the module has one port (0)"
+    );
+    for (mistake, says) in [
+        (
+            (|_, _, _, ctx| {
+                ctx.emit(usize::MAX, Value::Unit);
+                Ok(())
+            }) as SignalFn,
+            format!(
+                "`emit` on port {}, but the module has one port (0)",
+                usize::MAX
+            ),
+        ),
+        (
+            |_, _, _, ctx| {
+                ctx.emit(0, Value::Int(1));
+                Ok(())
+            },
+            "`emit` on port 0 (`in`), which is a slot; `emit` takes a signal".into(),
+        ),
+        (
+            |_, _, _, ctx| {
+                // The handler's own error comes second to the misuse that caused it.
+                ctx.call(0, &Value::Unit)?;
+                Ok(())
+            },
+            "`call` on port 0 (`in`), which is a slot; `call` takes a fn-in".into(),
+        ),
+    ] {
+        let mut r = misuse_registry(mistake, no_call);
+        let err = run(
+            &mut r,
+            "module Source s\nmodule Sloppy p\nconnect s.go, p.in\n",
+        )
+        .unwrap_err();
+        assert_eq!(err, format!("module `p` failed in `in`: {says}"));
+    }
+}
+
+#[test]
+fn a_misuse_inside_a_called_function_names_the_callee_and_its_function() {
+    let script = "module Source src\nmodule Learner lrn\nmodule BadFa fa\n\
+                  connect src.go, lrn.state\nconnect fa.select, lrn.select\n\
+                  connect lrn.action, src.sink\n";
+    let mut r = misuse_registry(no_signal, |_, _, _, ctx| {
+        ctx.emit(7, Value::Int(0));
+        Ok(Value::Int(0))
+    });
+    assert_eq!(
+        run(&mut r, script).unwrap_err(),
+        "module `fa` failed in `select`: `emit` on port 7, but the module has 2 ports (0 to 1)"
+    );
+    // A result of another type than the function declares.
+    let mut r = misuse_registry(no_signal, |_, _, _, _| Ok(Value::Real(0.5)));
+    assert_eq!(
+        run(&mut r, script).unwrap_err(),
+        "module `fa` failed in `select`: fn-out `select` returned `f64`, but it returns `i64`"
+    );
+    // A value of another type than the port declares, and reading a port that is not an input.
+    let mut r = misuse_registry(no_signal, |_, _, _, ctx| {
+        let _ = ctx.input(0);
+        Ok(Value::Int(0))
+    });
+    assert_eq!(
+        run(&mut r, script).unwrap_err(),
+        "module `fa` failed in `select`: `input` on port 0 (`select`), which is a fn-out; `input` takes an in"
+    );
+}

@@ -12,10 +12,19 @@
 //! - A boundary hook ([`Runtime::on_boundary`]) is called just before an event of one chosen
 //!   signal (the learning manager's `episode_start`) is delivered, with every module idle: the
 //!   moment a checkpoint is taken (docs/reliability.md).
+//! - The context checks every port index a module passes, in every build: that it is one of
+//!   the module's own ports, of the kind the method needs (emit: signal, publish and
+//!   published_mut: out, input: in, call: fn-in), and that a value emitted, published or
+//!   passed to a call has the port's declared type (and a function's result, its result
+//!   type). A bad one is never served (nothing is written, reads see nothing) and fails the
+//!   handler when it returns, naming the module, the method and the index. It never panics:
+//!   a plugin's module calls this code, and a panic cannot unwind back through the plugin.
 
 use super::plan::Plan;
 use skyrs_api::{Context, Module, ModuleError, PortKind, Progress, RunInfo, Value};
+use std::cell::Cell;
 use std::collections::VecDeque;
+use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -57,6 +66,45 @@ struct State {
     info: RunInfo,
     delivered: u64,
     on_progress: Option<Box<dyn FnMut(Progress)>>,
+    /// The first port misuse the context found in the running handler, reported as the
+    /// handler's failure when it returns. A `Cell`: `input_at` finds misuses too, through `&`.
+    misuse: Cell<Option<Misuse>>,
+    /// What `published_mut` lends for a port it refuses.
+    scratch: Value,
+}
+
+impl State {
+    /// The misuse recorded while the handler `handler` ran, as its error.
+    #[inline]
+    fn take_misuse(&mut self, plan: &Plan, handler: &str) -> Option<RuntimeError> {
+        if self.misuse.get_mut().is_none() {
+            return None;
+        }
+        self.misuse
+            .get_mut()
+            .take()
+            .map(|m| m.into_error(plan, handler))
+    }
+}
+
+/// A module's misuse of a port: a bad index, kind or value type.
+struct Misuse {
+    /// The module that misused it.
+    module: usize,
+    /// The handler it was in, when not the one that fails (a function it was called in).
+    handler: Option<&'static str>,
+    message: String,
+}
+
+impl Misuse {
+    #[cold]
+    fn into_error(self, plan: &Plan, handler: &str) -> RuntimeError {
+        RuntimeError {
+            module: plan.names[self.module].clone(),
+            port: self.handler.unwrap_or(handler).to_string(),
+            error: ModuleError::new(self.message),
+        }
+    }
 }
 
 /// The moment just before a boundary event is delivered: every handler has returned, so every
@@ -113,6 +161,8 @@ impl Runtime {
                 info,
                 delivered: 0,
                 on_progress: None,
+                misuse: Cell::new(None),
+                scratch: Value::Unit,
             },
             interrupt: Arc::new(AtomicBool::new(false)),
             boundary: None,
@@ -233,6 +283,7 @@ impl Runtime {
         let mut ctx = Ctx {
             me: 0,
             base: 0,
+            count: 0,
             plan,
             state,
             modules,
@@ -264,8 +315,12 @@ impl Runtime {
                 ctx.state.delivered += 1;
                 ctx.me = m;
                 ctx.base = base as usize;
+                ctx.count = plan.port_count[m] as usize;
                 let result = module.on_signal(p, &value, &mut ctx);
                 ctx.modules[m] = Some(module);
+                if let Some(e) = ctx.state.take_misuse(plan, plan.port_names[m][p]) {
+                    return Err(e);
+                }
                 if let Err(error) = result {
                     return Err(RuntimeError {
                         module: plan.names[m].clone(),
@@ -305,12 +360,16 @@ impl Runtime {
             &mut Ctx {
                 me: m,
                 base: self.plan.base[m] as usize,
+                count: self.plan.port_count[m] as usize,
                 plan: &self.plan,
                 state: &mut self.state,
                 modules: &mut self.modules,
             },
         );
         self.modules[m] = Some(module);
+        if let Some(e) = self.state.take_misuse(&self.plan, what) {
+            return Err(e);
+        }
         result.map_err(|error| RuntimeError {
             module: self.plan.names[m].clone(),
             port: what.to_string(),
@@ -333,31 +392,125 @@ struct Ctx<'a> {
     me: usize,
     /// `plan.base[me]`: local port p is global port `base + p`.
     base: usize,
+    /// `plan.port_count[me]`: the module's ports are `0..count`.
+    count: usize,
     plan: &'a Plan,
     state: &'a mut State,
     modules: &'a mut [Option<Box<dyn Module>>],
 }
 
 impl Ctx<'_> {
-    /// The global id of this module's port `port`; debug builds check that the module uses it
-    /// as the kind it declared.
+    /// The global id of this module's port `port`, if it is one of its ports and of kind
+    /// `kind` (any kind for `None`); otherwise the misuse is recorded for method `op`.
     #[inline]
-    fn port_id(&self, port: usize, kind: PortKind) -> usize {
-        let id = self.base + port;
-        debug_assert_eq!(
-            self.plan.kinds[id],
-            kind,
-            "{:?} port used as {kind:?}: {}",
-            self.plan.kinds[id],
-            self.plan.port_label(id)
-        );
-        id
+    fn port_id(&self, port: usize, kind: Option<PortKind>, op: &str) -> Option<usize> {
+        if port < self.count {
+            let id = self.base + port;
+            if kind.is_none_or(|k| self.plan.kinds[id] == k) {
+                return Some(id);
+            }
+        }
+        self.bad_port(port, kind, op);
+        None
     }
+
+    /// Whether `value` may go on (or, for a call, as the argument of) port `id`; otherwise the
+    /// misuse is recorded and its message returned.
+    #[inline]
+    fn check_type(&self, id: usize, value: &Value, op: &str) -> Result<(), String> {
+        if self.plan.types[id].admits(value) {
+            Ok(())
+        } else {
+            Err(self.bad_type(id, value, op))
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn bad_port(&self, port: usize, kind: Option<PortKind>, op: &str) -> String {
+        let message = match (port < self.count, kind) {
+            (true, Some(wanted)) => {
+                let id = self.base + port;
+                format!(
+                    "`{op}` on port {port} (`{}`), which is {}; `{op}` takes {}",
+                    self.plan.port_names[self.me][port],
+                    with_article(self.plan.kinds[id]),
+                    with_article(wanted)
+                )
+            }
+            _ if self.count == 0 => format!("`{op}` on port {port}, but the module has no ports"),
+            _ if self.count == 1 => {
+                format!("`{op}` on port {port}, but the module has one port (0)")
+            }
+            _ => format!(
+                "`{op}` on port {port}, but the module has {} ports (0 to {})",
+                self.count,
+                self.count - 1
+            ),
+        };
+        self.record(self.me, None, message.clone());
+        message
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn bad_type(&self, id: usize, value: &Value, op: &str) -> String {
+        let port = id - self.base;
+        let name = self.plan.port_names[self.me][port];
+        let (kind, declared) = (self.plan.kinds[id].word(), self.plan.types[id]);
+        let sent = value.port_type();
+        let message = if op == "call" {
+            format!("`call` with a `{sent}` argument on {kind} `{name}`, which takes `{declared}`")
+        } else {
+            format!("`{op}` of `{sent}` on {kind} `{name}`, which carries `{declared}`")
+        };
+        self.record(self.me, None, message.clone());
+        message
+    }
+
+    /// Function `p` of module `m` (global port `id`) returned a value of another type.
+    #[cold]
+    #[inline(never)]
+    fn bad_result(&self, m: usize, p: usize, id: usize, value: &Value) -> ModuleError {
+        let name = self.plan.port_names[m][p];
+        let message = format!(
+            "fn-out `{name}` returned `{}`, but it returns `{}`",
+            value.port_type(),
+            self.plan.rets[id]
+        );
+        self.record(m, Some(name), message.clone());
+        ModuleError::new(message)
+    }
+
+    /// Keeps the first misuse of a handler (later ones are usually its consequences).
+    #[cold]
+    fn record(&self, module: usize, handler: Option<&'static str>, message: String) {
+        let first = self.state.misuse.take();
+        self.state.misuse.set(Some(first.unwrap_or(Misuse {
+            module,
+            handler,
+            message,
+        })));
+    }
+}
+
+/// `a signal`, `an out`, ...
+fn with_article(kind: PortKind) -> String {
+    let article = match kind {
+        PortKind::Out | PortKind::In => "an",
+        _ => "a",
+    };
+    format!("{article} {}", kind.word())
 }
 
 impl Context for Ctx<'_> {
     fn emit(&mut self, signal: usize, value: Value) {
-        let id = self.port_id(signal, PortKind::Signal);
+        let Some(id) = self.port_id(signal, Some(PortKind::Signal), "emit") else {
+            return;
+        };
+        if self.check_type(id, &value, "emit").is_err() {
+            return;
+        }
         // An unconnected signal costs nothing.
         if self.plan.is_linked(id) {
             self.state.queue.push_back((id as u32, value));
@@ -367,18 +520,28 @@ impl Context for Ctx<'_> {
     }
 
     fn publish(&mut self, out: usize, value: Value) {
-        let id = self.port_id(out, PortKind::Out);
+        let Some(id) = self.port_id(out, Some(PortKind::Out), "publish") else {
+            return;
+        };
+        if self.check_type(id, &value, "publish").is_err() {
+            return;
+        }
         let old = std::mem::replace(&mut self.state.values[id], value);
         forget_if_scalar(old);
     }
 
     fn published_mut(&mut self, out: usize) -> &mut Value {
-        let id = self.port_id(out, PortKind::Out);
-        &mut self.state.values[id]
+        match self.port_id(out, Some(PortKind::Out), "published_mut") {
+            Some(id) => &mut self.state.values[id],
+            None => {
+                self.state.scratch = Value::Unit;
+                &mut self.state.scratch
+            }
+        }
     }
 
     fn input_at(&self, input: usize, connection: usize) -> Option<&Value> {
-        let id = self.base + input;
+        let id = self.port_id(input, Some(PortKind::In), "input")?;
         self.plan
             .links(id)
             .get(connection)
@@ -386,11 +549,17 @@ impl Context for Ctx<'_> {
     }
 
     fn connections(&self, port: usize) -> usize {
-        self.plan.links(self.base + port).len()
+        self.port_id(port, None, "connections")
+            .map_or(0, |id| self.plan.links(id).len())
     }
 
     fn call(&mut self, input: usize, arg: &Value) -> Result<Value, ModuleError> {
-        let id = self.base + input;
+        let Some(id) = self.port_id(input, Some(PortKind::FnIn), "call") else {
+            return Err(ModuleError::new(format!(
+                "`call` on port {input}, which is not a function input of the module"
+            )));
+        };
+        self.check_type(id, arg, "call").map_err(ModuleError::new)?;
         let Some(&callee) = self.plan.links(id).first() else {
             return Err(ModuleError::new(format!(
                 "function input `{}` is not connected",
@@ -405,18 +574,38 @@ impl Context for Ctx<'_> {
                 self.plan.port_label(callee as usize)
             )));
         };
-        let result = module.call(
-            p,
-            arg,
-            &mut Ctx {
-                me: m,
-                base: self.plan.base[m] as usize,
-                plan: self.plan,
-                state: self.state,
-                modules: self.modules,
-            },
-        );
+        // Put back even if the callee panics (which goes on unwinding): a caller that catches
+        // the panic (the plugin boundary) ends the run, and the module must be there to finish.
+        let result = catch_unwind(AssertUnwindSafe(|| {
+            module.call(
+                p,
+                arg,
+                &mut Ctx {
+                    me: m,
+                    base: self.plan.base[m] as usize,
+                    count: self.plan.port_count[m] as usize,
+                    plan: self.plan,
+                    state: self.state,
+                    modules: self.modules,
+                },
+            )
+        }));
         self.modules[m] = Some(module);
+        let result = result.unwrap_or_else(|panic| resume_unwind(panic));
+        // A misuse by the callee is reported in the callee's function, not the caller's handler.
+        if let Some(x) = self.state.misuse.get_mut()
+            && x.module == m
+            && x.handler.is_none()
+        {
+            x.handler = Some(self.plan.port_names[m][p]);
+        }
+        let result = result.and_then(|value| {
+            if self.plan.rets[callee as usize].admits(&value) {
+                Ok(value)
+            } else {
+                Err(self.bad_result(m, p, callee as usize, &value))
+            }
+        });
         result.map_err(|e| ModuleError {
             message: format!(
                 "in call to `{}`: {}",

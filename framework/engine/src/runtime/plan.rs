@@ -25,6 +25,13 @@ pub struct Plan {
     link_owner: Vec<(u32, u32, u32)>,
     /// Kind of each global port, to catch a module using a port index of the wrong kind.
     pub kinds: Vec<skyrs_api::PortKind>,
+    /// Declared type of each global port (the argument type of a function port), to catch a
+    /// module sending a value of another type.
+    pub types: Vec<skyrs_api::PortType>,
+    /// Result type of each global port (`Unit` but for function ports).
+    pub rets: Vec<skyrs_api::PortType>,
+    /// How many ports each module has: its local port indices are `0..port_count[module]`.
+    pub port_count: Vec<u32>,
     pub start_order: Vec<usize>,
 }
 
@@ -35,12 +42,18 @@ impl Plan {
         let mut names = Vec::new();
         let mut port_names = Vec::new();
         let mut kinds = Vec::new();
+        let mut types = Vec::new();
+        let mut rets = Vec::new();
+        let mut port_count = Vec::new();
         for i in graph.graph.node_indices() {
             let node = &graph.graph[i];
             base.push(owner.len() as u32);
+            port_count.push(node.spec.ports.len() as u32);
             for (p, spec) in node.spec.ports.iter().enumerate() {
                 owner.push((i.index() as u32, p as u32));
                 kinds.push(spec.kind);
+                types.push(spec.ty);
+                rets.push(spec.ret);
             }
             names.push(node.name.clone());
             port_names.push(node.spec.ports.iter().map(|p| p.name).collect());
@@ -75,6 +88,9 @@ impl Plan {
             link_to,
             link_owner,
             kinds,
+            types,
+            rets,
+            port_count,
             start_order: start_order(graph),
         }
     }
