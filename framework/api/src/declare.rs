@@ -152,9 +152,9 @@ pub trait Ports: Copy + Eq + std::fmt::Debug + 'static {
 
     /// The port a handler was called for, or an error naming the index (the runtime calls a
     /// handler only for the module's own ports, so this fails only on a runtime bug).
+    #[inline]
     fn of(index: usize) -> Result<Self, ModuleError> {
-        Self::from_index(index)
-            .ok_or_else(|| ModuleError::new(format!("the module has no port {index}")))
+        Self::from_index(index).ok_or_else(|| no_port(index))
     }
 
     /// The error for a port the module declared but whose event or call it does not handle.
@@ -169,6 +169,12 @@ pub trait Ports: Copy + Eq + std::fmt::Debug + 'static {
     fn bad_value(self, value: &Value) -> ModuleError {
         ModuleError::bad_value(self.name(), value)
     }
+}
+
+#[cold]
+#[inline(never)]
+fn no_port(index: usize) -> ModuleError {
+    ModuleError::new(format!("the module has no port {index}"))
 }
 
 /// A module without ports.
@@ -445,7 +451,7 @@ impl From<Vec<i64>> for Value {
 }
 impl From<Action> for Value {
     fn from(x: Action) -> Self {
-        Value::Action(x)
+        Value::Action(Box::new(x))
     }
 }
 impl From<String> for Value {

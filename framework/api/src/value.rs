@@ -37,6 +37,7 @@ pub type Record = Vec<(String, f64)>;
 
 /// A value carried by a signal, published on an output, passed to or returned from a function.
 #[derive(Clone, Default)]
+#[repr(u8)]
 pub enum Value {
     #[default]
     Unit,
@@ -45,7 +46,9 @@ pub enum Value {
     Real(f64),
     Vector(Vec<f64>),
     IntList(Vec<i64>),
-    Action(Action),
+    /// Boxed, so that the value (and every queued event) stays four words: events mostly carry
+    /// numbers, and an action is sent once per decision.
+    Action(Box<Action>),
     Record(Record),
     Text(String),
     /// Any other Rust type; its port type is `PortType::Object(type_name)`.
@@ -61,6 +64,24 @@ impl Value {
             self,
             Value::Unit | Value::Bool(_) | Value::Int(_) | Value::Real(_)
         )
+    }
+
+    /// This value's bit in a [`PortType::admitted`] mask: one bit per variant, so checking a
+    /// value against a port's type is one AND.
+    #[inline]
+    pub fn type_bit(&self) -> u16 {
+        1 << match self {
+            Value::Unit => 0,
+            Value::Bool(_) => 1,
+            Value::Int(_) => 2,
+            Value::Real(_) => 3,
+            Value::Vector(_) => 4,
+            Value::IntList(_) => 5,
+            Value::Action(_) => 6,
+            Value::Record(_) => 7,
+            Value::Text(_) => 8,
+            Value::Object(_) => 9,
+        }
     }
 
     /// The port type this value belongs to.
@@ -247,11 +268,27 @@ impl PortType {
     }
 
     /// Whether a value belongs to this type (objects are checked by the producer).
+    #[inline]
     pub fn admits(self, value: &Value) -> bool {
-        match (self, value) {
-            (PortType::Any, _) => true,
-            (PortType::Object(_), Value::Object(_)) => true,
-            (t, v) => t == v.port_type(),
+        self.admitted() & value.type_bit() != 0
+    }
+
+    /// The [`Value::type_bit`]s of the values this type admits: its own variant's, every
+    /// object's for an object type (the Rust type inside is the producer's to check), all of
+    /// them for `Any`.
+    pub const fn admitted(self) -> u16 {
+        1 << match self {
+            PortType::Unit => 0,
+            PortType::Bool => 1,
+            PortType::Int => 2,
+            PortType::Real => 3,
+            PortType::Vector => 4,
+            PortType::IntList => 5,
+            PortType::Action => 6,
+            PortType::Record => 7,
+            PortType::Text => 8,
+            PortType::Object(_) => 9,
+            PortType::Any => return (1 << 10) - 1,
         }
     }
 }
@@ -293,6 +330,39 @@ mod tests {
         assert!(PortType::Real.flows_into(PortType::Any));
         assert!(!PortType::Any.flows_into(PortType::Real));
         assert!(!PortType::Int.flows_into(PortType::Real));
+    }
+
+    #[test]
+    fn a_value_is_four_words() {
+        // Every queued event moves one; the boxed action keeps it at this size.
+        assert_eq!(std::mem::size_of::<Value>(), 32);
+    }
+
+    #[test]
+    fn a_type_admits_exactly_its_own_values() {
+        let values = [
+            Value::Unit,
+            Value::Bool(true),
+            Value::Int(1),
+            Value::Real(1.0),
+            Value::Vector(vec![1.0]),
+            Value::IntList(vec![1]),
+            Value::Action(Box::new(Action::discrete(0, 1))),
+            Value::Record(vec![("x".into(), 1.0)]),
+            Value::Text("x".into()),
+            Value::Object(Arc::new(1u8)),
+        ];
+        for (i, value) in values.iter().enumerate() {
+            assert!(PortType::Any.admits(value));
+            for (j, other) in values.iter().enumerate() {
+                let ty = other.port_type();
+                assert_eq!(ty.admits(value), i == j, "{ty} admits {value:?}");
+            }
+        }
+        // An object port admits any object: the Rust type inside is the producer's to check.
+        assert!(PortType::object::<String>().admits(&values[9]));
+        // No widening: an integer is not a real.
+        assert!(!PortType::Real.admits(&Value::Int(1)));
     }
 
     #[test]

@@ -321,6 +321,7 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
                     #(#index_arms)*
                 }
             }
+            #[inline]
             fn from_index(index: usize) -> ::core::option::Option<Self> {
                 #(#from_arms)*
                 ::core::option::Option::None

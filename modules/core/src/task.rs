@@ -234,7 +234,7 @@ mod tests {
     fn reward_then_state_then_end_terminal_and_cut_off() {
         let mut m = TaskModule::new(Line(0), 3, 1);
         let mut ctx = TestContext::new();
-        let act = |i| Value::Action(Action::discrete(0, i));
+        let act = |i| Value::from(Action::discrete(0, i));
         let action = SteppedTaskPort::Action.index();
         m.on_signal(port(TaskPort::EpisodeStart), &Value::Int(0), &mut ctx)
             .unwrap();

@@ -21,8 +21,8 @@
 //!   a plugin's module calls this code, and a panic cannot unwind back through the plugin.
 
 use super::error::RuntimeError;
-use super::plan::Plan;
-use skyrs_api::{Context, Module, ModuleError, PortKind, Progress, RunInfo, Value};
+use super::plan::{LINKED, Plan, kind_bit};
+use skyrs_api::{Context, Module, ModuleError, PortKind, PortType, Progress, RunInfo, Value};
 use std::cell::Cell;
 use std::collections::VecDeque;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
@@ -43,7 +43,10 @@ pub enum Outcome {
 struct State {
     values: Vec<Value>,
     queue: VecDeque<(u32, Value)>,
-    stop: bool,
+    /// A module called `stop_run`, made a re-entrant call or misused a port: the run ends when
+    /// the running handler returns. One flag, so that a delivery checks one word. A `Cell`: a
+    /// misuse is found through `&` too (`input_at`).
+    stop: Cell<bool>,
     info: RunInfo,
     delivered: u64,
     on_progress: Option<Box<dyn FnMut(Progress)>>,
@@ -58,11 +61,8 @@ struct State {
 
 impl State {
     /// The misuse recorded while the handler `handler` ran, as its error.
-    #[inline]
+    #[cold]
     fn take_misuse(&mut self, plan: &Plan, handler: &str) -> Option<RuntimeError> {
-        if self.misuse.get_mut().is_none() {
-            return None;
-        }
         self.misuse
             .get_mut()
             .take()
@@ -140,7 +140,7 @@ impl Runtime {
             state: State {
                 values: vec![Value::Unit; ports],
                 queue: VecDeque::with_capacity(64),
-                stop: false,
+                stop: Cell::new(false),
                 info,
                 delivered: 0,
                 on_progress: None,
@@ -245,7 +245,7 @@ impl Runtime {
         let order = self.plan.start_order.clone();
         for m in order {
             self.with_module(m, "start", |module, ctx| module.start(ctx))?;
-            if self.state.stop {
+            if self.state.stop.get() {
                 return Ok(Outcome::Stopped);
             }
         }
@@ -263,11 +263,15 @@ impl Runtime {
             to_boundary_on_interrupt,
         } = self;
         let defer_interrupt = *to_boundary_on_interrupt && boundary.is_some();
+        // The boundary signal's id, or one no port has: one compare per event.
+        let boundary_id = boundary.as_ref().map_or(u32::MAX, |(id, _)| *id);
+        // Each module's gates, sliced once rather than per delivery.
+        let gates: Vec<&[u32]> = (0..modules.len()).map(|m| plan.gates_of(m)).collect();
         // One context for the whole loop, pointed at each receiving module in turn.
         let mut ctx = Ctx {
             me: 0,
             base: 0,
-            count: 0,
+            gates: &[],
             plan,
             state,
             modules,
@@ -275,11 +279,9 @@ impl Runtime {
         while let Some((signal, value)) = ctx.state.queue.pop_front() {
             // Read once, so that the hook and the stop below agree.
             let interrupted = interrupt.load(Ordering::Relaxed);
-            let mut at_boundary = false;
-            if let Some((id, hook)) = boundary
-                && *id == signal
+            if signal == boundary_id
+                && let Some((_, hook)) = boundary
             {
-                at_boundary = true;
                 hook(&Boundary {
                     value: &value,
                     clean: ctx.state.queue.is_empty(),
@@ -287,35 +289,25 @@ impl Runtime {
                     names: &plan.names,
                     modules: ctx.modules,
                 })?;
-            }
-            if interrupted && (at_boundary || !defer_interrupt) {
+                if interrupted {
+                    return Ok(Outcome::Interrupted);
+                }
+            } else if interrupted && !defer_interrupt {
                 return Ok(Outcome::Interrupted);
             }
-            for &(m, p, base) in plan.slots_of(signal as usize) {
-                let (m, p) = (m as usize, p as usize);
+            for slot in plan.slots_of(signal as usize) {
+                let (m, p) = (slot.module as usize, slot.port as usize);
                 let mut module = ctx.modules[m]
                     .take()
                     .expect("a delivered-to module is idle");
                 ctx.state.delivered += 1;
                 ctx.me = m;
-                ctx.base = base as usize;
-                ctx.count = plan.port_count[m] as usize;
+                ctx.base = slot.base as usize;
+                ctx.gates = gates[m];
                 let result = module.on_signal(p, &value, &mut ctx);
-                ctx.modules[m] = Some(module);
-                if let Some(e) = ctx.state.take_misuse(plan, plan.port_names[m][p]) {
-                    return Err(e);
-                }
-                if let Err(error) = result {
-                    let port = plan.port_names[m][p];
-                    return Err(reentered(plan, ctx.state, m, port)
-                        .unwrap_or_else(|| RuntimeError::handler(&plan.names[m], port, error)));
-                }
-                if ctx.state.stop {
-                    ctx.state.queue.clear();
-                    return match reentered(plan, ctx.state, m, plan.port_names[m][p]) {
-                        Some(e) => Err(e),
-                        None => Ok(Outcome::Stopped),
-                    };
+                put_back(&mut ctx.modules[m], module);
+                if result.is_err() || ctx.state.stop.get() {
+                    return handler_ended_run(plan, ctx.state, m, p, result);
                 }
             }
             forget_if_scalar(value);
@@ -345,7 +337,7 @@ impl Runtime {
             &mut Ctx {
                 me: m,
                 base: self.plan.base[m] as usize,
-                count: self.plan.port_count[m] as usize,
+                gates: self.plan.gates_of(m),
                 plan: &self.plan,
                 state: &mut self.state,
                 modules: &mut self.modules,
@@ -362,6 +354,32 @@ impl Runtime {
     }
 }
 
+/// How the run ends after module `m`'s handler at slot `p` returned `result` and failed or
+/// stopped the run: with its first port misuse, else its error, else its re-entrant call, else
+/// as stopped.
+#[cold]
+fn handler_ended_run(
+    plan: &Plan,
+    state: &mut State,
+    m: usize,
+    p: usize,
+    result: Result<(), ModuleError>,
+) -> Result<Outcome, RuntimeError> {
+    let port = plan.port_names[m][p];
+    if let Some(e) = state.take_misuse(plan, port) {
+        return Err(e);
+    }
+    if let Err(error) = result {
+        return Err(reentered(plan, state, m, port)
+            .unwrap_or_else(|| RuntimeError::handler(&plan.names[m], port, error)));
+    }
+    state.queue.clear();
+    match reentered(plan, state, m, port) {
+        Some(e) => Err(e),
+        None => Ok(Outcome::Stopped),
+    }
+}
+
 /// The error of module `m`'s handler at `port` if it made a re-entrant call.
 fn reentered(plan: &Plan, state: &mut State, m: usize, port: &str) -> Option<RuntimeError> {
     let callee = state.reentered.take()?;
@@ -370,6 +388,15 @@ fn reentered(plan: &Plan, state: &mut State, m: usize, port: &str) -> Option<Run
         port: port.to_string(),
         callee: plan.port_label(callee as usize),
     })
+}
+
+/// Returns a module to the place it was taken from, which is empty: writing it without the
+/// drop of the old content that an assignment would check for (a delivery's bookkeeping).
+#[inline]
+fn put_back(place: &mut Option<Box<dyn Module>>, module: Box<dyn Module>) {
+    let empty = place.replace(module);
+    debug_assert!(empty.is_none(), "a module's place is empty while it runs");
+    std::mem::forget(empty);
 }
 
 /// Drops `value` without the out-of-line drop glue when it owns nothing (most events carry
@@ -386,77 +413,86 @@ struct Ctx<'a> {
     me: usize,
     /// `plan.base[me]`: local port p is global port `base + p`.
     base: usize,
-    /// `plan.port_count[me]`: the module's ports are `0..count`.
-    count: usize,
+    /// The gates of the module's ports (`plan.gates[base..]`, one per local port).
+    gates: &'a [u32],
     plan: &'a Plan,
     state: &'a mut State,
     modules: &'a mut [Option<Box<dyn Module>>],
 }
 
 impl Ctx<'_> {
-    /// The global id of this module's port `port`, if it is one of its ports and of kind
-    /// `kind` (any kind for `None`); otherwise the misuse is recorded for method `op`.
+    /// The global id and the gate of this module's port `port` if it is of kind `kind` and
+    /// admits `value` (else the caller records the misuse: [`Ctx::refuse`]).
+    #[inline]
+    fn admit(&self, port: usize, kind: PortKind, value: &Value) -> Option<(usize, u32)> {
+        let want = kind_bit(kind) | u32::from(value.type_bit());
+        match self.gates.get(port) {
+            Some(&gate) if gate & want == want => Some((self.base + port, gate)),
+            _ => None,
+        }
+    }
+
+    /// [`Ctx::refuse`] for a value sent with `op`, which is dropped. Out of line, so that the
+    /// methods that send values need no stack frame for it.
+    #[cold]
+    #[inline(never)]
+    fn refuse_value(&self, port: usize, kind: PortKind, value: Value, op: &str) {
+        self.refuse(port, Some(kind), Some(&value), op);
+    }
+
+    /// The global id of this module's port `port` if it is of kind `kind` (any kind for
+    /// `None`); otherwise the misuse is recorded for method `op`.
     #[inline]
     fn port_id(&self, port: usize, kind: Option<PortKind>, op: &str) -> Option<usize> {
-        if port < self.count {
-            let id = self.base + port;
-            if kind.is_none_or(|k| self.plan.kinds[id] == k) {
-                return Some(id);
+        let want = kind.map_or(0, kind_bit);
+        match self.gates.get(port) {
+            Some(&gate) if gate & want == want => Some(self.base + port),
+            _ => {
+                self.refuse(port, kind, None, op);
+                None
             }
         }
-        self.bad_port(port, kind, op);
-        None
     }
 
-    /// Whether `value` may go on (or, for a call, as the argument of) port `id`; otherwise the
-    /// misuse is recorded and its message returned.
-    #[inline]
-    fn check_type(&self, id: usize, value: &Value, op: &str) -> Result<(), String> {
-        if self.plan.types[id].admits(value) {
-            Ok(())
-        } else {
-            Err(self.bad_type(id, value, op))
-        }
-    }
-
+    /// Records why `op` may not use port `port` (not the module's, of another kind than
+    /// `kind`, or not admitting `value`) and returns the message.
     #[cold]
     #[inline(never)]
-    fn bad_port(&self, port: usize, kind: Option<PortKind>, op: &str) -> String {
-        let message = match (port < self.count, kind) {
-            (true, Some(wanted)) => {
-                let id = self.base + port;
-                format!(
-                    "`{op}` on port {port} (`{}`), which is {}; `{op}` takes {}",
-                    self.plan.port_names[self.me][port],
-                    with_article(self.plan.kinds[id]),
-                    with_article(wanted)
-                )
-            }
-            _ if self.count == 0 => format!("`{op}` on port {port}, but the module has no ports"),
-            _ if self.count == 1 => {
-                format!("`{op}` on port {port}, but the module has one port (0)")
-            }
-            _ => format!(
-                "`{op}` on port {port}, but the module has {} ports (0 to {})",
-                self.count,
-                self.count - 1
+    fn refuse(
+        &self,
+        port: usize,
+        kind: Option<PortKind>,
+        value: Option<&Value>,
+        op: &str,
+    ) -> String {
+        let count = self.gates.len();
+        // Only read for one of the module's own ports (`port` may be any number).
+        let id = self.base.wrapping_add(port);
+        let message = match (port < count, kind) {
+            (true, Some(wanted)) if self.plan.kinds[id] != wanted => format!(
+                "`{op}` on port {port} (`{}`), which is {}; `{op}` takes {}",
+                self.plan.port_names[self.me][port],
+                with_article(self.plan.kinds[id]),
+                with_article(wanted)
             ),
-        };
-        self.record(self.me, None, message.clone());
-        message
-    }
-
-    #[cold]
-    #[inline(never)]
-    fn bad_type(&self, id: usize, value: &Value, op: &str) -> String {
-        let port = id - self.base;
-        let name = self.plan.port_names[self.me][port];
-        let (kind, declared) = (self.plan.kinds[id].word(), self.plan.types[id]);
-        let sent = value.port_type();
-        let message = if op == "call" {
-            format!("`call` with a `{sent}` argument on {kind} `{name}`, which takes `{declared}`")
-        } else {
-            format!("`{op}` of `{sent}` on {kind} `{name}`, which carries `{declared}`")
+            (true, _) => {
+                let name = self.plan.port_names[self.me][port];
+                let (kind, declared) = (self.plan.kinds[id].word(), self.plan.types[id]);
+                let sent = value.map_or(PortType::Unit, Value::port_type);
+                if op == "call" {
+                    format!(
+                        "`call` with a `{sent}` argument on {kind} `{name}`, which takes `{declared}`"
+                    )
+                } else {
+                    format!("`{op}` of `{sent}` on {kind} `{name}`, which carries `{declared}`")
+                }
+            }
+            _ if count == 0 => format!("`{op}` on port {port}, but the module has no ports"),
+            _ if count == 1 => format!("`{op}` on port {port}, but the module has one port (0)"),
+            _ => format!(
+                "`{op}` on port {port}, but the module has {count} ports (0 to {})",
+                count - 1
+            ),
         };
         self.record(self.me, None, message.clone());
         message
@@ -479,6 +515,7 @@ impl Ctx<'_> {
     /// Keeps the first misuse of a handler (later ones are usually its consequences).
     #[cold]
     fn record(&self, module: usize, handler: Option<&'static str>, message: String) {
+        self.state.stop.set(true);
         let first = self.state.misuse.take();
         self.state.misuse.set(Some(first.unwrap_or(Misuse {
             module,
@@ -499,14 +536,11 @@ fn with_article(kind: PortKind) -> String {
 
 impl Context for Ctx<'_> {
     fn emit(&mut self, signal: usize, value: Value) {
-        let Some(id) = self.port_id(signal, Some(PortKind::Signal), "emit") else {
-            return;
+        let Some((id, gate)) = self.admit(signal, PortKind::Signal, &value) else {
+            return self.refuse_value(signal, PortKind::Signal, value, "emit");
         };
-        if self.check_type(id, &value, "emit").is_err() {
-            return;
-        }
         // An unconnected signal costs nothing.
-        if self.plan.is_linked(id) {
+        if gate & LINKED != 0 {
             self.state.queue.push_back((id as u32, value));
         } else {
             forget_if_scalar(value);
@@ -514,14 +548,16 @@ impl Context for Ctx<'_> {
     }
 
     fn publish(&mut self, out: usize, value: Value) {
-        let Some(id) = self.port_id(out, Some(PortKind::Out), "publish") else {
-            return;
+        let Some((id, _)) = self.admit(out, PortKind::Out, &value) else {
+            return self.refuse_value(out, PortKind::Out, value, "publish");
         };
-        if self.check_type(id, &value, "publish").is_err() {
-            return;
+        let place = &mut self.state.values[id];
+        if place.is_scalar() {
+            // Nothing to drop: skip the drop glue an assignment would call.
+            std::mem::forget(std::mem::replace(place, value));
+        } else {
+            *place = value;
         }
-        let old = std::mem::replace(&mut self.state.values[id], value);
-        forget_if_scalar(old);
     }
 
     fn published_mut(&mut self, out: usize) -> &mut Value {
@@ -557,12 +593,14 @@ impl Context for Ctx<'_> {
         connection: usize,
         arg: &Value,
     ) -> Result<Value, ModuleError> {
-        let Some(id) = self.port_id(input, Some(PortKind::FnIn), "call") else {
-            return Err(ModuleError::new(format!(
-                "`call` on port {input}, which is not a function input of the module"
+        let Some((id, _)) = self.admit(input, PortKind::FnIn, arg) else {
+            return Err(ModuleError::new(self.refuse(
+                input,
+                Some(PortKind::FnIn),
+                Some(arg),
+                "call",
             )));
         };
-        self.check_type(id, arg, "call").map_err(ModuleError::new)?;
         let Some(&callee) = self.plan.links(id).get(connection) else {
             return Err(ModuleError::new(if connection == 0 {
                 format!(
@@ -580,7 +618,7 @@ impl Context for Ctx<'_> {
         let (m, p) = (m as usize, p as usize);
         let Some(mut module) = self.modules[m].take() else {
             self.state.reentered.get_or_insert(callee);
-            self.state.stop = true;
+            self.state.stop.set(true);
             return Err(ModuleError::new(format!(
                 "re-entrant call into `{}` while it is running",
                 self.plan.port_label(callee as usize)
@@ -595,7 +633,7 @@ impl Context for Ctx<'_> {
                 &mut Ctx {
                     me: m,
                     base: self.plan.base[m] as usize,
-                    count: self.plan.port_count[m] as usize,
+                    gates: self.plan.gates_of(m),
                     plan: self.plan,
                     state: self.state,
                     modules: self.modules,
@@ -629,7 +667,7 @@ impl Context for Ctx<'_> {
     }
 
     fn stop_run(&mut self) {
-        self.state.stop = true;
+        self.state.stop.set(true);
     }
 
     fn run_info(&self) -> &RunInfo {

@@ -4,11 +4,14 @@
 //! global ids at the other end of its connections, in script order: for a signal the slots it
 //! feeds (the delivery order), for an input the outputs it reads, for a function input the
 //! function it calls, and the reverse for the other kinds. The lists live in one flat array
-//! (`link_start[id]..link_start[id + 1]`), and a signal's slots are also stored as
-//! (module, port) pairs, so delivering an event is a walk over one contiguous slice.
+//! (`link_range[id]` is a range of it), and a signal's slots are also stored as [`Slot`]s, so
+//! delivering an event is a walk over one contiguous slice. Each port's kind, type and whether
+//! it is linked are one word, its [`gate`], so that checking a module's use of a port is one
+//! load and one compare.
 
 use crate::graph::Graph;
 use crate::graph::schedule::start_order;
+use skyrs_api::{PortKind, PortType};
 
 #[derive(Clone, Debug)]
 pub struct Plan {
@@ -17,12 +20,12 @@ pub struct Plan {
     pub base: Vec<u32>,
     /// Owning module and local port index of each global port id.
     pub owner: Vec<(u32, u32)>,
-    /// `link_to[link_start[id]..link_start[id + 1]]`: the ports connected to port `id`.
-    link_start: Vec<u32>,
+    /// `link_to[start..end]` for `(start, end) = link_range[id]`: the ports connected to port
+    /// `id`.
+    link_range: Vec<(u32, u32)>,
     link_to: Vec<u32>,
-    /// The same ranges of `link_to` as (owning module, local port, the module's base), for
-    /// delivering events.
-    link_owner: Vec<(u32, u32, u32)>,
+    /// The same ranges of `link_to` as the slots they are, for delivering events.
+    link_owner: Vec<Slot>,
     /// Kind of each global port, to catch a module using a port index of the wrong kind.
     pub kinds: Vec<skyrs_api::PortKind>,
     /// Declared type of each global port (the argument type of a function port), to catch a
@@ -30,9 +33,39 @@ pub struct Plan {
     pub types: Vec<skyrs_api::PortType>,
     /// Result type of each global port (`Unit` but for function ports).
     pub rets: Vec<skyrs_api::PortType>,
+    /// Kind and type of each global port as one word ([`gate`]), so that the context checks a
+    /// module's use of a port with one load and one compare.
+    pub gates: Vec<u32>,
     /// How many ports each module has: its local port indices are `0..port_count[module]`.
     pub port_count: Vec<u32>,
     pub start_order: Vec<usize>,
+}
+
+/// A port's gate: its kind's bit ([`kind_bit`]) and the [`skyrs_api::Value::type_bit`]s its
+/// type admits. A value `v` may go on a port of kind `k` when
+/// `gate & (kind_bit(k) | v.type_bit()) == kind_bit(k) | v.type_bit()`.
+pub fn gate(kind: PortKind, ty: PortType) -> u32 {
+    kind_bit(kind) | u32::from(ty.admitted())
+}
+
+/// The bit of a [`gate`] that says the port has a connection (so that emitting on a signal
+/// nobody listens to is skipped without looking up its links).
+pub const LINKED: u32 = 1 << 31;
+
+/// A kind's bit in a [`gate`], above the type bits.
+#[inline]
+pub const fn kind_bit(kind: PortKind) -> u32 {
+    1 << (16 + kind as u32)
+}
+
+/// The far end of a link, with what delivering an event to it needs: the owning module, its
+/// local port, and the module's global ports `base..end`.
+#[derive(Clone, Copy, Debug)]
+pub struct Slot {
+    pub module: u32,
+    pub port: u32,
+    pub base: u32,
+    pub end: u32,
 }
 
 impl Plan {
@@ -44,6 +77,7 @@ impl Plan {
         let mut kinds = Vec::new();
         let mut types = Vec::new();
         let mut rets = Vec::new();
+        let mut gates = Vec::new();
         let mut port_count = Vec::new();
         for i in graph.graph.node_indices() {
             let node = &graph.graph[i];
@@ -54,6 +88,7 @@ impl Plan {
                 kinds.push(spec.kind);
                 types.push(spec.ty);
                 rets.push(spec.ret);
+                gates.push(gate(spec.kind, spec.ty));
             }
             names.push(node.name.clone());
             port_names.push(node.spec.ports.iter().map(|p| p.name).collect());
@@ -65,18 +100,27 @@ impl Plan {
             links[from as usize].push(to);
             links[to as usize].push(from);
         }
-        let mut link_start = Vec::with_capacity(links.len() + 1);
+        let mut link_range = Vec::with_capacity(links.len());
         let mut link_to = Vec::new();
-        link_start.push(0);
-        for to in &links {
+        for (to, gate) in links.iter().zip(&mut gates) {
+            let start = link_to.len() as u32;
             link_to.extend_from_slice(to);
-            link_start.push(link_to.len() as u32);
+            link_range.push((start, link_to.len() as u32));
+            if !to.is_empty() {
+                *gate |= LINKED;
+            }
         }
         let link_owner = link_to
             .iter()
             .map(|&to| {
-                let (m, p) = owner[to as usize];
-                (m, p, base[m as usize])
+                let (module, port) = owner[to as usize];
+                let base = base[module as usize];
+                Slot {
+                    module,
+                    port,
+                    base,
+                    end: base + port_count[module as usize],
+                }
             })
             .collect();
         Self {
@@ -84,12 +128,13 @@ impl Plan {
             port_names,
             base,
             owner,
-            link_start,
+            link_range,
             link_to,
             link_owner,
             kinds,
             types,
             rets,
+            gates,
             port_count,
             start_order: start_order(graph),
         }
@@ -98,19 +143,22 @@ impl Plan {
     /// The ports connected to port `id`, in script order.
     #[inline]
     pub fn links(&self, id: usize) -> &[u32] {
-        &self.link_to[self.link_start[id] as usize..self.link_start[id + 1] as usize]
+        let (start, end) = self.link_range[id];
+        &self.link_to[start as usize..end as usize]
     }
 
-    /// The (module, local port, module base) of each slot signal `id` feeds, in delivery order.
+    /// The slots signal `id` feeds, in delivery order.
     #[inline]
-    pub fn slots_of(&self, id: usize) -> &[(u32, u32, u32)] {
-        &self.link_owner[self.link_start[id] as usize..self.link_start[id + 1] as usize]
+    pub fn slots_of(&self, id: usize) -> &[Slot] {
+        let (start, end) = self.link_range[id];
+        &self.link_owner[start as usize..end as usize]
     }
 
-    /// Whether port `id` has any connection.
+    /// The gates of module `module`'s ports, indexed by local port.
     #[inline]
-    pub fn is_linked(&self, id: usize) -> bool {
-        self.link_start[id] != self.link_start[id + 1]
+    pub fn gates_of(&self, module: usize) -> &[u32] {
+        let base = self.base[module] as usize;
+        &self.gates[base..base + self.port_count[module] as usize]
     }
 
     #[inline]

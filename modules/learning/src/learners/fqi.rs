@@ -788,7 +788,7 @@ mod tests {
             );
         m.start(&mut ctx).unwrap();
         let x = |v: f64| Value::Vector(vec![v]);
-        let act = |i: usize| Value::Action(Action::discrete(0, i));
+        let act = |i: usize| Value::from(Action::discrete(0, i));
         let mut send = |slot: Port, v: Value, ctx: &mut skyrs_api::testing::TestContext| {
             m.on_signal(slot.index(), &v, ctx).unwrap()
         };
