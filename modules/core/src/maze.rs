@@ -1,13 +1,11 @@
-//! The grid maze of SkyAI's tutorial: `MazeWorld` (the dynamics) and `MazeTask` (the module).
+//! The grid maze of SkyAI's tutorial: `MazeWorld` (the dynamics) and `MazeTask` (the episodic task the module runs).
 //!
 //! Cells: 0 free, 1 wall, 2 goal. Actions 0 up, 1 down, 2 left, 3 right; a move into a wall
 //! stays put. Every step costs `step_reward`; entering the goal adds `goal_reward` and ends the
 //! episode (terminal); after `max_steps` steps the episode is cut off (not terminal).
 
-use skyrs_api::{
-    BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
-    Ports, Value, expect,
-};
+use crate::task::{self, EpisodicTask, Report, TaskModule, task_spec};
+use skyrs_api::{BuildArgs, ConfigError, Module, ModuleConfig, ModuleRng, ModuleSpec};
 
 /// The maze's dynamics, without ports: used by the module and by hand-written loops.
 #[derive(Clone, Debug)]
@@ -105,32 +103,6 @@ impl MazeWorld {
     }
 }
 
-/// The ports of `MazeTask`.
-#[derive(Ports)]
-enum Port {
-    /// put the agent at the start and emit the first state
-    #[port(slot, Int, required)]
-    EpisodeStart,
-    /// take an action
-    #[port(slot, Int, required)]
-    Action,
-    /// a decision is needed in this state
-    #[port(signal, Int, name = "state")]
-    StateSignal,
-    /// reward of the last action
-    #[port(signal, Real)]
-    Reward,
-    /// the episode ended; true if the goal (terminal) was reached, false if cut off at max_steps
-    #[port(signal, Bool)]
-    EndOfEpisode,
-    /// the current state
-    #[port(out, Int)]
-    State,
-    /// goal: 1 if the current episode reached the goal, else 0
-    #[port(out, Record)]
-    Report,
-}
-
 #[derive(ModuleConfig, serde::Deserialize)]
 struct Cfg {
     /// rows of the maze, top to bottom: 0 free, 1 wall, 2 goal
@@ -150,9 +122,9 @@ struct Cfg {
 }
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec::declare::<Port, Cfg>(
+    task_spec::<MazeTask, Cfg>(
         "MazeTask",
-        "SkyAI's grid maze: state = y·width + x, actions 0 up, 1 down, 2 left, 3 right. After each action: reward, then state (unless the goal was reached), then end_of_episode if the episode ended.",
+        "SkyAI's grid maze: state = y·width + x, actions 0 up, 1 down, 2 left, 3 right. After each action: reward, then state (unless the goal was reached), then end_of_episode if the episode ended. Reports goal (1/0).",
     )
 }
 
@@ -179,92 +151,54 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
     if cfg.max_steps < 1 {
         return Err(ConfigError::at("max_steps", "must be at least 1"));
     }
-    Ok(Box::new(MazeTask {
-        world,
-        max_steps: cfg.max_steps as u64,
-        steps: 0,
-        running: false,
-        goal: false,
-    }))
+    let task = MazeTask { world, goal: false };
+    Ok(Box::new(TaskModule::new(
+        task,
+        cfg.max_steps as u64,
+        args.seed,
+    )))
 }
 
+/// The maze as an episodic task of numbered states and actions.
 pub struct MazeTask {
     world: MazeWorld,
-    max_steps: u64,
-    steps: u64,
-    running: bool,
     goal: bool,
 }
 
-impl MazeTask {
-    fn publish(&self, ctx: &mut dyn Context) {
-        ctx.set(Port::State, self.world.state() as i64);
+impl EpisodicTask for MazeTask {
+    type State = i64;
+    type Action = i64;
+
+    fn reset(&mut self, _: &mut ModuleRng) {
+        self.world.reset();
+        self.goal = false;
     }
 
-    /// The report changes only when an episode starts or reaches the goal.
-    fn publish_report(&self, ctx: &mut dyn Context) {
-        let goal = f64::from(u8::from(self.goal));
-        match ctx.set_mut(Port::Report) {
-            Value::Record(r) if r.len() == 1 => r[0].1 = goal,
-            other => *other = Value::Record(vec![("goal".into(), goal)]),
+    fn state(&self) -> i64 {
+        self.world.state() as i64
+    }
+
+    #[inline]
+    fn step(&mut self, action: &i64) -> Result<task::Step, String> {
+        if !(0..4).contains(action) {
+            return Err(not_an_action(*action));
         }
+        let step = self.world.step(*action as usize);
+        self.goal = step.goal;
+        Ok(task::Step {
+            reward: step.reward,
+            terminal: step.goal,
+        })
+    }
+
+    fn report(&self, _steps: u64, report: &mut Report<'_>) {
+        report.set("goal", f64::from(u8::from(self.goal)));
     }
 }
 
-impl Module for MazeTask {
-    fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        self.publish(ctx);
-        self.publish_report(ctx);
-        Ok(())
-    }
-
-    fn on_signal(
-        &mut self,
-        slot: usize,
-        value: &Value,
-        ctx: &mut dyn Context,
-    ) -> Result<(), ModuleError> {
-        match Port::of(slot)? {
-            Port::EpisodeStart => {
-                let s = self.world.reset();
-                self.steps = 0;
-                self.goal = false;
-                self.running = true;
-                self.publish(ctx);
-                self.publish_report(ctx);
-                ctx.send(Port::StateSignal, s as i64);
-            }
-            Port::Action => {
-                // Actions after the end of an episode (a learner answering the cut-off state)
-                // are ignored until the next episode starts.
-                if !self.running {
-                    return Ok(());
-                }
-                let a: i64 = expect(Port::Action, value)?;
-                if !(0..4).contains(&a) {
-                    return Err(ModuleError::new(format!("action {a} is not one of 0..3")));
-                }
-                let step = self.world.step(a as usize);
-                self.steps += 1;
-                self.goal = step.goal;
-                self.publish(ctx);
-                ctx.send(Port::Reward, step.reward);
-                if step.goal {
-                    self.running = false;
-                    self.publish_report(ctx);
-                    ctx.send(Port::EndOfEpisode, true);
-                } else {
-                    ctx.send(Port::StateSignal, step.state as i64);
-                    if self.steps >= self.max_steps {
-                        self.running = false;
-                        ctx.send(Port::EndOfEpisode, false);
-                    }
-                }
-            }
-            other => return Err(other.unhandled()),
-        }
-        Ok(())
-    }
+#[cold]
+fn not_an_action(action: i64) -> String {
+    format!("action {action} is not one of 0..3")
 }
 
 #[cfg(test)]

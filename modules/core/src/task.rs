@@ -5,29 +5,136 @@
 //! The protocol, as a learner sees it: `episode_start` resets the task and emits the first
 //! `state`; after each `action`, the task emits the action's `reward`, then the next `state`
 //! (unless the episode ended in a terminal state), then `end_of_episode` (true: terminal,
-//! false: cut off) if the episode ended. `state`, `selectable` and `report` are published
-//! before each emission, so a reader of them sees the state just emitted.
+//! false: cut off) if the episode ended. `state` and `selectable` are published before each
+//! emission, so a reader of them sees the state just emitted; `report` is published when an
+//! episode starts and when it ends (so a reader at the episode's end sees its final report).
+//!
+//! States travel as vectors (a point x) or as integers (a numbered state, for tables), and
+//! actions as [`Action`]s or integers: a task chooses with [`EpisodicTask::State`] and
+//! [`EpisodicTask::Action`], and [`task_spec`] gives its ports those types.
 
 use skyrs_api::{
-    Action, Context, Module, ModuleError, ModuleRng, PortContext, Ports, Record, RngState, Value,
-    expect, rng_from_seed,
+    Action, Context, Module, ModuleConfig, ModuleError, ModuleRng, ModuleSpec, PortContext,
+    PortType, Ports, Record, RngState, Value, rng_from_seed,
 };
 
 /// An episodic task with synchronous actions: the environment side of the protocol.
 pub trait EpisodicTask: Send {
+    /// How a state travels: `Vec<f64>` (a point) or `i64` (a numbered state).
+    type State: TaskState;
+    /// How an action arrives: [`Action`] or `i64` (a numbered action).
+    type Action: TaskAction + ?Sized;
     /// Starts an episode (`rng` is the task module's own stream, for random starts).
     fn reset(&mut self, rng: &mut ModuleRng);
     /// The current state x.
-    fn state(&self) -> Vec<f64>;
+    fn state(&self) -> Self::State;
     /// P(x), if the task restricts the choice (`None`: everything is selectable).
     fn selectable(&self) -> Option<Vec<i64>> {
         None
     }
     /// Performs `action`: its reward and whether the episode reached a terminal state.
-    fn step(&mut self, action: &Action) -> Result<Step, String>;
-    /// What the task reports about the episode so far (e.g. `distance`, `goal`); the module
-    /// adds nothing, so a task that wants `steps` in it reports them.
-    fn report(&self, steps: u64) -> Record;
+    fn step(&mut self, action: &Self::Action) -> Result<Step, String>;
+    /// Writes what the task reports about the episode so far (e.g. `distance`, `goal`) after
+    /// `steps` actions; the module adds nothing, so a task that wants `steps` in it reports
+    /// them.
+    fn report(&self, steps: u64, report: &mut Report<'_>);
+}
+
+/// A report being written: named numbers, in the order written. Written with the same names
+/// again (the next episode's), it is updated in place, without allocating.
+pub struct Report<'a> {
+    fields: &'a mut Record,
+    written: usize,
+}
+
+impl Report<'_> {
+    /// Sets the next field.
+    pub fn set(&mut self, name: &str, value: f64) {
+        match self.fields.get_mut(self.written) {
+            Some(field) if field.0 == name => field.1 = value,
+            _ => {
+                self.fields.truncate(self.written);
+                self.fields.push((name.to_string(), value));
+            }
+        }
+        self.written += 1;
+    }
+}
+
+/// Publishes on out `port` (a `Record` port) the report `write` writes, reusing the published
+/// record's storage.
+pub fn publish_report<P: Ports>(
+    ctx: &mut dyn Context,
+    port: P,
+    write: impl FnOnce(&mut Report<'_>),
+) {
+    let place = ctx.set_mut(port);
+    if !matches!(place, Value::Record(_)) {
+        *place = Value::Record(Record::new());
+    }
+    if let Value::Record(fields) = place {
+        let mut report = Report { fields, written: 0 };
+        write(&mut report);
+        let written = report.written;
+        fields.truncate(written);
+    }
+}
+
+/// A type a task's state travels as.
+pub trait TaskState: Into<Value> {
+    /// The type of the state ports.
+    const PORT_TYPE: PortType;
+}
+
+impl TaskState for Vec<f64> {
+    const PORT_TYPE: PortType = PortType::Vector;
+}
+
+impl TaskState for i64 {
+    const PORT_TYPE: PortType = PortType::Int;
+}
+
+/// A type a task's action arrives as.
+pub trait TaskAction {
+    /// The type of the action slot.
+    const PORT_TYPE: PortType;
+    /// What the slot takes, for the error message.
+    const EXPECTED: &'static str;
+    /// The action a value holds, if it is one.
+    fn of(value: &Value) -> Option<&Self>;
+}
+
+impl TaskAction for Action {
+    const PORT_TYPE: PortType = PortType::Action;
+    const EXPECTED: &'static str = "an action";
+    fn of(value: &Value) -> Option<&Self> {
+        value.as_action()
+    }
+}
+
+impl TaskAction for i64 {
+    const PORT_TYPE: PortType = PortType::Int;
+    const EXPECTED: &'static str = "an integer";
+    fn of(value: &Value) -> Option<&Self> {
+        match value {
+            Value::Int(i) => Some(i),
+            _ => None,
+        }
+    }
+}
+
+/// The spec of the [`TaskModule`] of task type `T` with configuration `C`: the
+/// [`SteppedTaskPort`]s, their state and action ports of `T`'s types.
+pub fn task_spec<T: EpisodicTask, C: ModuleConfig>(
+    type_name: &'static str,
+    doc: &'static str,
+) -> ModuleSpec {
+    let mut spec = ModuleSpec::declare::<SteppedTaskPort, C>(type_name, doc);
+    for port in [TaskPort::StateSignal, TaskPort::State] {
+        spec.ports[SteppedTaskPort::from(port).index()].ty = T::State::PORT_TYPE;
+    }
+    spec.ports[SteppedTaskPort::Action.index()].ty = T::Action::PORT_TYPE;
+    spec
 }
 
 /// The outcome of one action.
@@ -43,7 +150,7 @@ pub enum TaskPort {
     /// start an episode and emit its first state
     #[port(slot, Int, required)]
     EpisodeStart,
-    /// a decision is needed in this state
+    /// a decision is needed in this state (a vector, or an integer for a numbered state)
     #[port(signal, Vector, name = "state")]
     StateSignal,
     /// reward of the last action
@@ -52,13 +159,13 @@ pub enum TaskPort {
     /// the episode ended: true in a terminal state, false when cut off
     #[port(signal, Bool)]
     EndOfEpisode,
-    /// the latest state
+    /// the latest state (of the `state` signal's type)
     #[port(out, Vector)]
     State,
     /// P(x): what is selectable in the latest state (empty list: the task restricts nothing)
     #[port(out, IntList)]
     Selectable,
-    /// the task's report of the current episode (final at its end)
+    /// the task's report of the episode, published when it starts and when it ends (final)
     #[port(out, Record)]
     Report,
 }
@@ -68,24 +175,10 @@ pub enum TaskPort {
 pub enum SteppedTaskPort {
     #[port(flatten)]
     Task(TaskPort),
-    /// perform an action (one answering a cut-off state, after the end, is ignored)
+    /// perform an action (an `Action`, or an integer for numbered actions); one answering a
+    /// cut-off state, after the end, is ignored
     #[port(slot, Action, required)]
     Action,
-}
-
-/// Publishes a task's `state`, `selectable` and `report`.
-pub fn publish<P: Ports + From<TaskPort>>(
-    ctx: &mut dyn Context,
-    state: Vec<f64>,
-    selectable: Option<Vec<i64>>,
-    report: Record,
-) {
-    ctx.set(P::from(TaskPort::State), state);
-    ctx.set(
-        P::from(TaskPort::Selectable),
-        selectable.unwrap_or_default(),
-    );
-    ctx.set(P::from(TaskPort::Report), report);
 }
 
 /// The emissions after an action, in the protocol's order: the reward, the next state unless
@@ -93,7 +186,7 @@ pub fn publish<P: Ports + From<TaskPort>>(
 pub fn after_action<P: Ports + From<TaskPort>>(
     ctx: &mut dyn Context,
     reward: f64,
-    state: Vec<f64>,
+    state: impl Into<Value>,
     ended: Option<bool>,
 ) {
     ctx.send(P::from(TaskPort::Reward), reward);
@@ -113,7 +206,22 @@ pub struct TaskModule<T> {
     rng: ModuleRng,
     steps: u64,
     running: bool,
+    /// The last published P(x) restricted the choice: an unrestricted state must publish the
+    /// empty list again (an unrestricted task publishes it once).
+    restricted: bool,
 }
+
+/// The error for a value on the action slot that is not an action of the task's kind.
+#[cold]
+fn not_an_action<A: TaskAction + ?Sized>(value: &Value) -> ModuleError {
+    ModuleError::new(format!(
+        "port `action` expected {} but got {value:?}",
+        A::EXPECTED
+    ))
+}
+
+/// Short for the module's port type in its body.
+type Stepped = SteppedTaskPort;
 
 impl<T: EpisodicTask> TaskModule<T> {
     pub fn new(task: T, max_steps: u64, seed: u64) -> Self {
@@ -123,22 +231,37 @@ impl<T: EpisodicTask> TaskModule<T> {
             rng: rng_from_seed(seed),
             steps: 0,
             running: false,
+            restricted: true,
         }
     }
 
-    fn publish(&self, ctx: &mut dyn Context) {
-        publish::<SteppedTaskPort>(
-            ctx,
-            self.task.state(),
-            self.task.selectable(),
-            self.task.report(self.steps),
-        );
+    /// Publishes the state and P(x).
+    fn publish_state(&mut self, ctx: &mut dyn Context) {
+        ctx.set(Stepped::from(TaskPort::State), self.task.state());
+        match self.task.selectable() {
+            Some(selectable) => {
+                ctx.set(Stepped::from(TaskPort::Selectable), selectable);
+                self.restricted = true;
+            }
+            None if self.restricted => {
+                ctx.set(Stepped::from(TaskPort::Selectable), Vec::<i64>::new());
+                self.restricted = false;
+            }
+            None => {}
+        }
+    }
+
+    fn publish_report(&self, ctx: &mut dyn Context) {
+        publish_report(ctx, Stepped::from(TaskPort::Report), |report| {
+            self.task.report(self.steps, report);
+        });
     }
 }
 
 impl<T: EpisodicTask> Module for TaskModule<T> {
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        self.publish(ctx);
+        self.publish_state(ctx);
+        self.publish_report(ctx);
         Ok(())
     }
 
@@ -153,26 +276,31 @@ impl<T: EpisodicTask> Module for TaskModule<T> {
                 self.task.reset(&mut self.rng);
                 self.steps = 0;
                 self.running = true;
-                self.publish(ctx);
-                ctx.send(TaskPort::StateSignal, self.task.state());
+                self.publish_state(ctx);
+                self.publish_report(ctx);
+                ctx.send(Stepped::from(TaskPort::StateSignal), self.task.state());
             }
             SteppedTaskPort::Action => {
                 if !self.running {
                     return Ok(());
                 }
-                let action: &Action = expect(SteppedTaskPort::Action, value)?;
+                let Some(action) = T::Action::of(value) else {
+                    return Err(not_an_action::<T::Action>(value));
+                };
                 let step = self.task.step(action).map_err(ModuleError::new)?;
                 self.steps += 1;
-                let ended = if step.terminal {
-                    Some(true)
-                } else if self.steps >= self.max_steps {
-                    Some(false)
-                } else {
-                    None
-                };
-                self.running = ended.is_none();
-                self.publish(ctx);
-                after_action::<SteppedTaskPort>(ctx, step.reward, self.task.state(), ended);
+                self.publish_state(ctx);
+                ctx.send(Stepped::from(TaskPort::Reward), step.reward);
+                // Ended: terminal (no next state), or cut off (the state, then the end).
+                if !step.terminal {
+                    ctx.send(Stepped::from(TaskPort::StateSignal), self.task.state());
+                    if self.steps < self.max_steps {
+                        return Ok(());
+                    }
+                }
+                self.running = false;
+                self.publish_report(ctx);
+                ctx.send(Stepped::from(TaskPort::EndOfEpisode), step.terminal);
             }
             other => return Err(other.unhandled()),
         }
@@ -200,6 +328,8 @@ mod tests {
     struct Line(i64);
 
     impl EpisodicTask for Line {
+        type State = Vec<f64>;
+        type Action = Action;
         fn reset(&mut self, _: &mut ModuleRng) {
             self.0 = 0;
         }
@@ -213,8 +343,8 @@ mod tests {
                 terminal: self.0 >= 2,
             })
         }
-        fn report(&self, steps: u64) -> Record {
-            vec![("steps".into(), steps as f64)]
+        fn report(&self, steps: u64, report: &mut Report<'_>) {
+            report.set("steps", steps as f64);
         }
     }
 
@@ -280,5 +410,102 @@ mod tests {
                 (port(TaskPort::StateSignal), "[0.0]".into()),
             ]
         );
+    }
+
+    /// The same line with numbered states and actions.
+    struct NumberedLine(i64);
+
+    impl EpisodicTask for NumberedLine {
+        type State = i64;
+        type Action = i64;
+        fn reset(&mut self, _: &mut ModuleRng) {
+            self.0 = 0;
+        }
+        fn state(&self) -> i64 {
+            self.0
+        }
+        fn step(&mut self, a: &i64) -> Result<Step, String> {
+            if !(0..2).contains(a) {
+                return Err(format!("action {a} is not 0 or 1"));
+            }
+            self.0 += a;
+            Ok(Step {
+                reward: -1.0,
+                terminal: self.0 >= 2,
+            })
+        }
+        fn report(&self, steps: u64, report: &mut Report<'_>) {
+            report.set("steps", steps as f64);
+        }
+    }
+
+    #[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
+    struct NoConfig {}
+
+    #[test]
+    fn a_numbered_task_has_integer_state_and_action_ports() {
+        let spec = task_spec::<NumberedLine, NoConfig>("NumberedLine", "");
+        let ty = |name: &str, kind: skyrs_api::PortKind| {
+            spec.ports
+                .iter()
+                .find(|p| p.name == name && p.kind == kind)
+                .map(|p| p.ty)
+        };
+        use skyrs_api::PortKind::{Out, Signal, Slot};
+        assert_eq!(ty("state", Signal), Some(PortType::Int));
+        assert_eq!(ty("state", Out), Some(PortType::Int));
+        assert_eq!(ty("action", Slot), Some(PortType::Int));
+        assert_eq!(ty("reward", Signal), Some(PortType::Real));
+        // The vector task keeps the declared types.
+        let spec = task_spec::<Line, NoConfig>("Line", "");
+        let state = spec.ports.iter().find(|p| p.name == "state").unwrap();
+        assert_eq!(state.ty, PortType::Vector);
+    }
+
+    #[test]
+    fn a_numbered_task_runs_the_protocol_and_reports_at_the_ends() {
+        let mut m = TaskModule::new(NumberedLine(0), 10, 1);
+        let mut ctx = TestContext::new();
+        let action = SteppedTaskPort::Action.index();
+        m.start(&mut ctx).unwrap();
+        m.on_signal(port(TaskPort::EpisodeStart), &Value::Int(0), &mut ctx)
+            .unwrap();
+        assert_eq!(
+            events(&mut ctx),
+            vec![(port(TaskPort::StateSignal), "0".into())]
+        );
+        m.on_signal(action, &Value::Int(1), &mut ctx).unwrap();
+        assert_eq!(
+            events(&mut ctx),
+            vec![
+                (port(TaskPort::Reward), "-1".into()),
+                (port(TaskPort::StateSignal), "1".into()),
+            ]
+        );
+        assert_eq!(format!("{:?}", ctx.published[&port(TaskPort::State)]), "1");
+        // Mid-episode the report is the one published at the start.
+        assert_eq!(
+            format!("{:?}", ctx.published[&port(TaskPort::Report)]),
+            r#"[("steps", 0.0)]"#
+        );
+        // Unrestricted: P(x) is the empty list.
+        assert_eq!(
+            format!("{:?}", ctx.published[&port(TaskPort::Selectable)]),
+            "[]"
+        );
+        m.on_signal(action, &Value::Int(1), &mut ctx).unwrap();
+        assert_eq!(
+            format!("{:?}", ctx.published[&port(TaskPort::Report)]),
+            r#"[("steps", 2.0)]"#
+        );
+        // A bad action is the task's error; a value of another type, the slot's.
+        m.on_signal(port(TaskPort::EpisodeStart), &Value::Int(1), &mut ctx)
+            .unwrap();
+        let e = m.on_signal(action, &Value::Int(5), &mut ctx).unwrap_err();
+        assert_eq!(e.message, "action 5 is not 0 or 1");
+        let e = m
+            .on_signal(action, &Value::Real(1.0), &mut ctx)
+            .unwrap_err();
+        assert_eq!(e.message, "port `action` expected an integer but got 1");
     }
 }

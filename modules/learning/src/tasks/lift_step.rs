@@ -14,10 +14,8 @@
 //! With the defaults (max_move 0.5, goal 2, cost 0.1, reward 1) the optimal policy is two
 //! cycles of lift, +0.5, +0.5, down: 8 actions, return 1 − 0.8 = 0.2 (see [`optimal_return`]).
 
-use skyrs_api::{
-    Action, BuildArgs, ConfigError, Module, ModuleConfig, ModuleRng, ModuleSpec, Record,
-};
-use skyrs_modules_core::task::{EpisodicTask, Step, SteppedTaskPort, TaskModule};
+use skyrs_api::{Action, BuildArgs, ConfigError, Module, ModuleConfig, ModuleRng, ModuleSpec};
+use skyrs_modules_core::task::{EpisodicTask, Report, Step, TaskModule, task_spec};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LiftStep {
@@ -111,7 +109,7 @@ struct Cfg {
 }
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec::declare::<SteppedTaskPort, Cfg>(
+    task_spec::<LiftStepTask, Cfg>(
         "LiftStepTask",
         "Toy task for the structured FA: state (mode, f, d); mode 0 (foot down): P = {0} with sub-space 0 = {lift, wait}; mode 1 (lifted): P = {1, 2} with sub-space 1 = {put down (d += f)} and sub-space 2 = continuous swing Δ ∈ [−max_move, max_move]. Each action costs step_cost; d ≥ goal_distance on put-down gives goal_reward and ends. Defaults: optimum 8 actions, return 0.2. Actions: space 0/1 discrete, space 2 with params[0] = Δ. Reports steps, distance and goal (1/0).",
     )
@@ -154,6 +152,9 @@ pub struct LiftStepTask {
 }
 
 impl EpisodicTask for LiftStepTask {
+    type State = Vec<f64>;
+    type Action = Action;
+
     fn reset(&mut self, _: &mut ModuleRng) {
         self.world = self.initial;
         self.goal = false;
@@ -177,12 +178,10 @@ impl EpisodicTask for LiftStepTask {
         })
     }
 
-    fn report(&self, steps: u64) -> Record {
-        vec![
-            ("steps".to_string(), steps as f64),
-            ("distance".to_string(), self.world.d),
-            ("goal".to_string(), f64::from(u8::from(self.goal))),
-        ]
+    fn report(&self, steps: u64, report: &mut Report<'_>) {
+        report.set("steps", steps as f64);
+        report.set("distance", self.world.d);
+        report.set("goal", f64::from(u8::from(self.goal)));
     }
 }
 

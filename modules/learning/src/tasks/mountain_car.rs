@@ -7,10 +7,8 @@
 //! action with `params` means F = params[0] clipped to [−1, 1] (continuous force).
 
 use rand::Rng;
-use skyrs_api::{
-    Action, BuildArgs, ConfigError, Module, ModuleConfig, ModuleRng, ModuleSpec, Record,
-};
-use skyrs_modules_core::task::{EpisodicTask, Step, SteppedTaskPort, TaskModule};
+use skyrs_api::{Action, BuildArgs, ConfigError, Module, ModuleConfig, ModuleRng, ModuleSpec};
+use skyrs_modules_core::task::{EpisodicTask, Report, Step, TaskModule, task_spec};
 
 pub const X_MIN: f64 = -1.2;
 pub const X_GOAL: f64 = 0.5;
@@ -64,7 +62,7 @@ struct Cfg {
 }
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec::declare::<SteppedTaskPort, Cfg>(
+    task_spec::<MountainCarTask, Cfg>(
         "MountainCarTask",
         "Mountain car (Sutton & Barto): state (x, v); actions: discrete index 0/1/2 = force −1/0/+1, or a continuous force in params[0] (clipped to [−1, 1]). Reward −1 per step; x ≥ 0.5 is terminal; cut off after max_steps. After each action: reward, then state (unless terminal), then end_of_episode if it ended. Reports steps and goal (1/0).",
     )
@@ -95,6 +93,9 @@ pub struct MountainCarTask {
 }
 
 impl EpisodicTask for MountainCarTask {
+    type State = Vec<f64>;
+    type Action = Action;
+
     fn reset(&mut self, rng: &mut ModuleRng) {
         self.car = if self.random_start {
             MountainCar::start(rng)
@@ -120,11 +121,9 @@ impl EpisodicTask for MountainCarTask {
         })
     }
 
-    fn report(&self, steps: u64) -> Record {
-        vec![
-            ("steps".to_string(), steps as f64),
-            ("goal".to_string(), f64::from(u8::from(self.goal))),
-        ]
+    fn report(&self, steps: u64, report: &mut Report<'_>) {
+        report.set("steps", steps as f64);
+        report.set("goal", f64::from(u8::from(self.goal)));
     }
 }
 
