@@ -6,8 +6,9 @@
 //! `state`; after each `action`, the task emits the action's `reward`, then the next `state`
 //! (unless the episode ended in a terminal state), then `end_of_episode` (true: terminal,
 //! false: cut off) if the episode ended. `state` and `selectable` are published before each
-//! emission, so a reader of them sees the state just emitted; `report` is published when an
-//! episode starts and when it ends (so a reader at the episode's end sees its final report).
+//! emission, so a reader of them sees the state just emitted; `report` is published at least
+//! when an episode starts and when it ends (so a reader at the episode's end sees its final
+//! report; [`TaskModule`] publishes it then only).
 //!
 //! States travel as vectors (a point x) or as integers (a numbered state, for tables), and
 //! actions as [`Action`]s or integers: a task chooses with [`EpisodicTask::State`] and
@@ -165,7 +166,8 @@ pub enum TaskPort {
     /// P(x): what is selectable in the latest state (empty list: the task restricts nothing)
     #[port(out, IntList)]
     Selectable,
-    /// the task's report of the episode, published when it starts and when it ends (final)
+    /// the task's report of the episode: published at least when it starts and when it ends
+    /// (final at its end)
     #[port(out, Record)]
     Report,
 }

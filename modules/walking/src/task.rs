@@ -7,14 +7,19 @@ use skyrs_api::{
 };
 use skyrs_humanoid::primitives::selectable;
 use skyrs_humanoid::{BalanceReference, Observation, TaskConfig, WalkingTask};
+use skyrs_modules_core::task::{TaskPort, after_action, publish_report};
 
 use crate::{object, space_of};
 
+/// The task ports of the protocol (modules/core's `task`), and what an asynchronous action
+/// needs: the physics steps it runs for, its end, and what the task reads.
 #[derive(Ports)]
 enum Port {
-    /// start an episode standing still (after the simulator's reset) and emit the first state
-    #[port(slot, Int, required)]
-    EpisodeStart,
+    /// the task side of the protocol: episode_start (after the simulator's reset), the state
+    /// (11) and P(x) of (12), the reward (13) of each action, end_of_episode (true after a
+    /// fall, false at the time limit), and the report
+    #[port(flatten)]
+    Task(TaskPort),
     /// a physics step of dt (payload) was taken: add r dt, detect falls and the time limit (connect the simulator's `stepped`)
     #[port(slot, Real, required)]
     Stepped,
@@ -27,27 +32,9 @@ enum Port {
     /// the primitives' reference (its support mode is the stance mode)
     #[port(input, PortType::object::<BalanceReference>(), required)]
     Reference,
-    /// reward (13) integrated over the last action
-    #[port(signal, Real)]
-    Reward,
-    /// a decision is needed in this state (11)
-    #[port(signal, Vector, name = "state")]
-    StateSignal,
-    /// the episode ended: true after a fall (terminal), false at the time limit
-    #[port(signal, Bool)]
-    EndOfEpisode,
     /// the episode goes on after this physics step (connect the primitives' `stepped`)
     #[port(signal, Unit)]
     NextStep,
-    /// the latest state (11)
-    #[port(out, Vector)]
-    State,
-    /// P(x) of (12): selectable sub-spaces of the latest state
-    #[port(out, IntList)]
-    Selectable,
-    /// distance (forward CoM displacement, m; 0 after a blow-up), fell (1/0; a simulator blow-up counts as a fall), blowup (1/0: the fall was a simulator blow-up), time (simulated s) of the current episode, final at its end
-    #[port(out, Record)]
-    Report,
 }
 
 #[derive(ModuleConfig, serde::Deserialize)]
@@ -103,48 +90,32 @@ pub struct WalkingTaskModule {
 }
 
 impl WalkingTaskModule {
+    /// distance, fell, blowup and time of the episode so far.
     fn publish_report(&self, ctx: &mut dyn Context) {
-        let fields = [
-            self.distance,
-            f64::from(u8::from(self.task.fell())),
-            f64::from(u8::from(self.task.blew_up())),
-            self.time,
-        ];
-        match ctx.set_mut(Port::Report) {
-            Value::Record(r) if r.len() == fields.len() => {
-                for (slot, v) in r.iter_mut().zip(fields) {
-                    slot.1 = v;
-                }
-            }
-            other => {
-                *other = Value::Record(
-                    ["distance", "fell", "blowup", "time"]
-                        .iter()
-                        .zip(fields)
-                        .map(|(k, v)| (k.to_string(), v))
-                        .collect(),
-                );
-            }
-        }
+        publish_report(ctx, Port::from(TaskPort::Report), |report| {
+            report.set("distance", self.distance);
+            report.set("fell", f64::from(u8::from(self.task.fell())));
+            report.set("blowup", f64::from(u8::from(self.task.blew_up())));
+            report.set("time", self.time);
+        });
     }
 
-    /// Publishes P(x) and the state, then emits the state.
-    fn decide(&self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
+    /// Publishes P(x) and the state (11) x.
+    fn publish_state(&self, ctx: &mut dyn Context) -> Result<Vec<f64>, ModuleError> {
         let support = object::<BalanceReference>(ctx, Port::Reference)?.support;
         let x = self
             .task
             .state_vector(object::<Observation>(ctx, Port::Observation)?);
         let sel = selectable(support).iter().map(|k| space_of(*k) as i64);
-        match ctx.set_mut(Port::Selectable) {
+        match ctx.set_mut(Port::from(TaskPort::Selectable)) {
             Value::IntList(v) => {
                 v.clear();
                 v.extend(sel);
             }
             other => *other = Value::IntList(sel.collect()),
         }
-        ctx.set(Port::State, x.to_vec());
-        ctx.send(Port::StateSignal, x.to_vec());
-        Ok(())
+        ctx.set(Port::from(TaskPort::State), x.to_vec());
+        Ok(x.to_vec())
     }
 
     fn finish_action(&mut self, ctx: &mut dyn Context) -> Result<f64, ModuleError> {
@@ -166,7 +137,7 @@ impl Module for WalkingTaskModule {
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
         match Port::of(slot)? {
-            Port::EpisodeStart => {
+            Port::Task(TaskPort::EpisodeStart) => {
                 let obs = object::<Observation>(ctx, Port::Observation)?;
                 if obs.time != 0.0 {
                     return Err(ModuleError::new(format!(
@@ -179,7 +150,8 @@ impl Module for WalkingTaskModule {
                 self.distance = 0.0;
                 self.time = 0.0;
                 self.publish_report(ctx);
-                self.decide(ctx)?;
+                let x = self.publish_state(ctx)?;
+                ctx.send(Port::from(TaskPort::StateSignal), x);
             }
             Port::Stepped => {
                 if !self.running {
@@ -200,11 +172,13 @@ impl Module for WalkingTaskModule {
                 let r = self.finish_action(ctx)?;
                 let fell = self.task.fell();
                 self.publish_report(ctx);
-                ctx.send(Port::Reward, r);
-                if !fell {
-                    self.decide(ctx)?;
-                }
-                ctx.send(Port::EndOfEpisode, fell);
+                // A fall is terminal: no next state.
+                let x = if fell {
+                    Vec::new()
+                } else {
+                    self.publish_state(ctx)?
+                };
+                after_action::<Port>(ctx, r, x, Some(fell));
             }
             Port::ActionDone => {
                 if !self.running {
@@ -217,8 +191,8 @@ impl Module for WalkingTaskModule {
                 self.distance = if d.is_finite() { d } else { 0.0 };
                 self.time = obs.time;
                 self.publish_report(ctx);
-                ctx.send(Port::Reward, r);
-                self.decide(ctx)?;
+                let x = self.publish_state(ctx)?;
+                after_action::<Port>(ctx, r, x, None);
             }
             other => return Err(other.unhandled()),
         }
