@@ -31,10 +31,15 @@
 //! snake case (`EpisodeStart` is `episode_start`; `name = "..."` overrides it), documents it
 //! with its `///` comment and refuses two ports of one name and kind (one name may serve a
 //! signal and an out: a connection picks by the kind of its other end). The attribute is
-//! `#[port(KIND, TYPE [, required] [, many | max = N] [, name = "..."])]` with KIND one of
-//! `signal`, `slot`, `out`, `input`, `fn_out`, `fn_in`, and TYPE a [`PortType`] variant
-//! (`Vector`, `Object("...")`) or any expression of type `PortType`; a function port's type is
-//! `ARG -> RESULT`. `many` lets a sink take any number of links, read by index (a list port).
+//! `#[port(KIND, TYPE [, required] [, many | max = N] [, name = "..."] [, after = INPUT.SLOT]...)]`
+//! with KIND one of `signal`, `slot`, `out`, `input`, `fn_out`, `fn_in`, and TYPE a
+//! [`PortType`] variant (`Vector`, `Object("...")`) or any expression of type `PortType`; a
+//! function port's type is `ARG -> RESULT`. `many` lets a sink take any number of links, read
+//! by index (a list port). `after = INPUT.SLOT` (slots only, any number of times) declares a
+//! delivery order ([`PortSpec::after`](crate::PortSpec::after)): every signal connected to this
+//! slot must be connected, in an earlier line, to slot `SLOT` of the module feeding this
+//! module's input `INPUT`, so that module has handled the event first; the graph builder
+//! refuses an agent that breaks it, at both connections, and a provider without a slot `SLOT`.
 //! `#[port(flatten)] Common(CommonPorts)` puts another `Ports` enum's ports at that position, so
 //! modules can share a set of ports (and code generic over `P: Ports + From<CommonPorts>`).
 //! The derive also implements `Clone`, `Copy`, `Debug`, `PartialEq` and `Eq`; do not derive
@@ -54,6 +59,49 @@
 //! }
 //! let specs = Port::specs();
 //! assert_eq!((specs[1].name, specs[1].kind), ("value", PortKind::Signal));
+//! ```
+//!
+//! ```
+//! # use skyrs_api::{PortType, Ports, ProviderSlot};
+//! /// A task that reads the simulator when an episode starts: the simulator must be reset first.
+//! #[derive(Ports)]
+//! enum Port {
+//!     /// start an episode from the reset observation
+//!     #[port(slot, Int, after = observation.reset)]
+//!     EpisodeStart,
+//!     /// the simulator's observation
+//!     #[port(input, Vector)]
+//!     Observation,
+//! }
+//! let specs = Port::specs();
+//! assert_eq!(specs[0].after, [ProviderSlot { input: "observation", slot: "reset" }]);
+//! ```
+//!
+//! A delivery order goes on a slot and names one of the module's own inputs (when its ports
+//! are flattened from another enum, the registry checks the input instead):
+//!
+//! ```compile_fail
+//! #[derive(skyrs_api::Ports)]
+//! enum Port {
+//!     /// not a slot
+//!     #[port(signal, Int, after = observation.reset)]
+//!     Start,
+//!     /// read
+//!     #[port(input, Vector)]
+//!     Observation,
+//! }
+//! ```
+//!
+//! ```compile_fail
+//! #[derive(skyrs_api::Ports)]
+//! enum Port {
+//!     /// `observation` is an out here, not an input
+//!     #[port(slot, Int, after = observation.reset)]
+//!     Start,
+//!     /// published
+//!     #[port(out, Vector)]
+//!     Observation,
+//! }
 //! ```
 //!
 //! ```compile_fail
@@ -542,6 +590,49 @@ mod tests {
         );
         assert_eq!(Learner::Common(Common::Features).index(), 2);
         assert!(Learner::of(99).is_err());
+    }
+
+    /// Inputs a delivery order names: one of a flattened set (which the derive cannot see, so
+    /// the registry checks it) and one whose script name is a Rust keyword.
+    #[derive(Ports)]
+    enum Reader {
+        #[port(flatten)]
+        Common(Observed),
+        /// the episode's return
+        #[port(input, Real, name = "return")]
+        Return,
+        /// start an episode after both providers have been reset
+        #[port(slot, Int, after = observation.reset, after = return.clear)]
+        Start,
+    }
+
+    #[derive(Ports)]
+    enum Observed {
+        /// the observation
+        #[port(input, Vector)]
+        Observation,
+    }
+
+    #[test]
+    fn delivery_orders_name_inputs_by_their_script_names() {
+        use crate::port::ProviderSlot;
+        let specs = Reader::specs();
+        assert_eq!(
+            specs[2].after,
+            [
+                ProviderSlot {
+                    input: "observation",
+                    slot: "reset"
+                },
+                ProviderSlot {
+                    input: "return",
+                    slot: "clear"
+                },
+            ]
+        );
+        assert!(specs[0].after.is_empty() && specs[1].after.is_empty());
+        let spec = ModuleSpec::declare::<Reader, ()>("Reader", "");
+        crate::registry::check_spec(&spec).expect("both inputs exist");
     }
 
     #[derive(ModuleConfig, serde::Deserialize)]

@@ -23,7 +23,7 @@ pub use module::{
     BuildArgs, Context, ErrorKind, Factory, Module, ModuleError, ModuleSpec, ModuleType, Progress,
     RUN_FILES, RunInfo, SharedFactory, check_run_file_name,
 };
-pub use port::{PortKind, PortSpec};
+pub use port::{PortKind, PortSpec, ProviderSlot};
 pub use registry::{RegisterError, Registry};
 pub use rng::{ModuleRng, RngState, derive_seed, rng_from_seed};
 pub use schedule::Schedule;

@@ -49,6 +49,16 @@ impl PortKind {
     }
 }
 
+/// A slot of whichever module feeds one of this module's inputs: the other end of a delivery
+/// order a slot declares ([`PortSpec::after`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProviderSlot {
+    /// An `In` port of the declaring module; the module connected to it is the provider.
+    pub input: &'static str,
+    /// A slot of the provider.
+    pub slot: &'static str,
+}
+
 /// One port of a module type.
 #[derive(Clone, Debug)]
 pub struct PortSpec {
@@ -62,6 +72,12 @@ pub struct PortSpec {
     pub required: bool,
     /// How many connections the port takes at most (`None`: unlimited).
     pub max_connections: Option<usize>,
+    /// For a slot: when a signal feeds this slot, the provider of each listed input must get
+    /// the same signal at the listed slot earlier (a connection above this one in the script),
+    /// e.g. a task that reads the simulator's observation when an episode starts needs the
+    /// simulator reset first. The graph builder refuses an agent that breaks it; the registry
+    /// refuses a declaration on a port that is not a slot, or naming an input the module lacks.
+    pub after: Vec<ProviderSlot>,
     pub doc: &'static str,
 }
 
@@ -79,6 +95,7 @@ impl PortSpec {
             ret: PortType::Unit,
             required: false,
             max_connections,
+            after: Vec::new(),
             doc,
         }
     }
@@ -126,6 +143,12 @@ impl PortSpec {
     /// Allows up to `n` connections (`None`: unlimited).
     pub fn max_connections(mut self, n: Option<usize>) -> Self {
         self.max_connections = n;
+        self
+    }
+    /// For a slot: deliveries to it must come after the same signal reached slot `slot` of
+    /// the module feeding input `input` (see [`PortSpec::after`]).
+    pub fn after(mut self, input: &'static str, slot: &'static str) -> Self {
+        self.after.push(ProviderSlot { input, slot });
         self
     }
 }

@@ -27,6 +27,20 @@ pub enum RegisterError {
         first: usize,
         second: usize,
     },
+    /// A delivery order ([`PortSpec::after`](crate::PortSpec::after)) on a port that is not a
+    /// slot: only deliveries to a slot have an order.
+    OrderOnNonSlot {
+        type_name: &'static str,
+        port: &'static str,
+        kind: PortKind,
+    },
+    /// A delivery order naming an input the module does not have, so no provider could be
+    /// found for it.
+    OrderUnknownInput {
+        type_name: &'static str,
+        port: &'static str,
+        input: &'static str,
+    },
 }
 
 impl std::fmt::Display for RegisterError {
@@ -47,6 +61,25 @@ impl std::fmt::Display for RegisterError {
                  and {second}); give each port of one kind its own name",
                 kind.word()
             ),
+            RegisterError::OrderOnNonSlot {
+                type_name,
+                port,
+                kind,
+            } => write!(
+                f,
+                "module type `{type_name}` declares a delivery order (`after`) on {} `{port}`; \
+                 only a slot's deliveries have an order",
+                kind.word()
+            ),
+            RegisterError::OrderUnknownInput {
+                type_name,
+                port,
+                input,
+            } => write!(
+                f,
+                "module type `{type_name}` orders slot `{port}` after a slot of the module \
+                 feeding its input `{input}`, but it has no input `{input}`"
+            ),
         }
     }
 }
@@ -54,7 +87,8 @@ impl std::fmt::Display for RegisterError {
 impl std::error::Error for RegisterError {}
 
 /// Checks what the registry requires of a declaration by itself: no two ports of one name
-/// and one kind.
+/// and one kind; delivery orders only on slots, each naming one of the module's inputs. (That
+/// the provider has the named slot depends on the agent: the graph builder checks it.)
 pub fn check_spec(spec: &ModuleSpec) -> Result<(), RegisterError> {
     for (second, p) in spec.ports.iter().enumerate() {
         if let Some(first) = spec.ports[..second]
@@ -68,6 +102,28 @@ pub fn check_spec(spec: &ModuleSpec) -> Result<(), RegisterError> {
                 first,
                 second,
             });
+        }
+    }
+    for p in spec.ports.iter().filter(|p| !p.after.is_empty()) {
+        if p.kind != PortKind::Slot {
+            return Err(RegisterError::OrderOnNonSlot {
+                type_name: spec.type_name,
+                port: p.name,
+                kind: p.kind,
+            });
+        }
+        for order in &p.after {
+            if !spec
+                .ports
+                .iter()
+                .any(|q| q.kind == PortKind::In && q.name == order.input)
+            {
+                return Err(RegisterError::OrderUnknownInput {
+                    type_name: spec.type_name,
+                    port: p.name,
+                    input: order.input,
+                });
+            }
         }
     }
     Ok(())
@@ -172,5 +228,47 @@ mod tests {
         .unwrap();
         let e = r.register(spec(vec![]), inert).unwrap_err();
         assert_eq!(e, RegisterError::DuplicateType("Twice"));
+    }
+
+    #[test]
+    fn a_delivery_order_goes_on_a_slot_and_names_one_of_the_inputs() {
+        let mut r = Registry::new();
+        let e = r
+            .register(
+                spec(vec![
+                    PortSpec::input("observation", PortType::Real, ""),
+                    PortSpec::signal("start", PortType::Int, "").after("observation", "reset"),
+                ]),
+                inert,
+            )
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "module type `Twice` declares a delivery order (`after`) on signal `start`; only a \
+             slot's deliveries have an order"
+        );
+        let e = r
+            .register(
+                spec(vec![
+                    PortSpec::out("observation", PortType::Real, ""),
+                    PortSpec::slot("start", PortType::Int, "").after("observation", "reset"),
+                ]),
+                inert,
+            )
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "module type `Twice` orders slot `start` after a slot of the module feeding its \
+             input `observation`, but it has no input `observation`"
+        );
+        assert_eq!(r.names().count(), 0, "nothing registered");
+        r.register(
+            spec(vec![
+                PortSpec::input("observation", PortType::Real, ""),
+                PortSpec::slot("start", PortType::Int, "").after("observation", "reset"),
+            ]),
+            inert,
+        )
+        .unwrap();
     }
 }

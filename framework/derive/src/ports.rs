@@ -3,6 +3,7 @@
 use crate::docs::{doc_string, snake_case};
 use proc_macro2::TokenStream;
 use quote::quote;
+use syn::ext::IdentExt;
 use syn::parse::{Parse, ParseStream};
 use syn::spanned::Spanned;
 use syn::{Data, DeriveInput, Expr, Ident, LitInt, LitStr, Token};
@@ -16,6 +17,25 @@ struct PortAttr {
     /// `Some(None)`: `many` (unlimited); `Some(Some(n))`: `max = n`.
     max: Option<Option<LitInt>>,
     name: Option<LitStr>,
+    /// `after = INPUT.SLOT`, any number of times.
+    after: Vec<After>,
+}
+
+/// `after = INPUT.SLOT`: a slot's deliveries come after the same signal reached slot `SLOT`
+/// of the module feeding input `INPUT`. Both are script names, so keywords (`return`) are
+/// allowed.
+struct After {
+    input: Ident,
+    slot: Ident,
+}
+
+impl Parse for After {
+    fn parse(stream: ParseStream) -> syn::Result<Self> {
+        let input = Ident::parse_any(stream)?;
+        stream.parse::<Token![.]>()?;
+        let slot = Ident::parse_any(stream)?;
+        Ok(After { input, slot })
+    }
 }
 
 const KINDS: &[&str] = &["signal", "slot", "out", "input", "fn_out", "fn_in"];
@@ -55,6 +75,7 @@ impl Parse for PortAttr {
             required: false,
             max: None,
             name: None,
+            after: Vec::new(),
         };
         while input.peek(Token![,]) {
             input.parse::<Token![,]>()?;
@@ -73,11 +94,21 @@ impl Parse for PortAttr {
                     input.parse::<Token![=]>()?;
                     attr.name = Some(input.parse()?);
                 }
+                "after" => {
+                    if attr.kind != "slot" {
+                        return Err(syn::Error::new(
+                            flag.span(),
+                            "`after = INPUT.SLOT` orders a slot's deliveries; this port is not a slot",
+                        ));
+                    }
+                    input.parse::<Token![=]>()?;
+                    attr.after.push(input.parse()?);
+                }
                 other => {
                     return Err(syn::Error::new(
                         flag.span(),
                         format!(
-                            "unknown port option `{other}` (expected required, many, max = N, name = \"...\")"
+                            "unknown port option `{other}` (expected required, many, max = N, name = \"...\", after = INPUT.SLOT)"
                         ),
                     ));
                 }
@@ -150,6 +181,8 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
     let name = &input.ident;
     let mut entries = Vec::new();
     let mut seen: Vec<((String, String), proc_macro2::Span)> = Vec::new();
+    // The inputs named by `after = INPUT.SLOT`, checked once every port is known.
+    let mut orders: Vec<Ident> = Vec::new();
     for v in &data.variants {
         let attrs: Vec<_> = v
             .attrs
@@ -231,11 +264,31 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
             Some(Some(n)) => spec = quote!(#spec.max_connections(Some(#n))),
             None => {}
         }
+        for After { input, slot } in &attr.after {
+            let (input_name, slot_name) = (input.unraw().to_string(), slot.unraw().to_string());
+            spec = quote!(#spec.after(#input_name, #slot_name));
+        }
+        orders.extend(attr.after.into_iter().map(|a| a.input));
         entries.push(Entry::Port {
             ident: &v.ident,
             name: port_name,
             spec,
         });
+    }
+
+    // A flattened enum's ports are not known here; the registry checks those orders.
+    if !entries.iter().any(|e| matches!(e, Entry::Flatten { .. })) {
+        for input in &orders {
+            let name = input.unraw().to_string();
+            if !seen.iter().any(|((n, k), _)| *n == name && k == "input") {
+                return Err(syn::Error::new(
+                    input.span(),
+                    format!(
+                        "`after = {name}.SLOT` names an input `{name}` this module does not have"
+                    ),
+                ));
+            }
+        }
     }
 
     // Each entry's first index: the sum of the sizes before it.
