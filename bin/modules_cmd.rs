@@ -112,6 +112,12 @@ fn flags(p: &PortSpec) -> String {
         }
         _ => {}
     }
+    for order in &p.after {
+        f.push(format!(
+            "after `{}` of the module feeding `{}`",
+            order.slot, order.input
+        ));
+    }
     if f.is_empty() {
         String::new()
     } else {

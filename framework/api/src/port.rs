@@ -75,8 +75,10 @@ pub struct PortSpec {
     /// For a slot: when a signal feeds this slot, the provider of each listed input must get
     /// the same signal at the listed slot earlier (a connection above this one in the script),
     /// e.g. a task that reads the simulator's observation when an episode starts needs the
-    /// simulator reset first. The graph builder refuses an agent that breaks it; the registry
-    /// refuses a declaration on a port that is not a slot, or naming an input the module lacks.
+    /// simulator reset first. The graph builder refuses an agent that breaks it, and one whose
+    /// provider has no such slot (once a signal feeds this slot); an unconnected input has no
+    /// provider and is not checked. The registry refuses a declaration on a port that is not a
+    /// slot, or naming an input the module lacks.
     pub after: Vec<ProviderSlot>,
     pub doc: &'static str,
 }

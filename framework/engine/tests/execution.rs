@@ -391,6 +391,84 @@ fn function_call_cycles_are_rejected_with_both_modules_named() {
     assert!(err.contains("test.agent:3:1"), "{err}");
 }
 
+// --- Case 4: a slot declared `after` its provider's reset: the check's reading of the script
+// is the executor's, so an agent it accepts delivers the reset first.
+
+fn resettable_registry() -> Registry {
+    let mut r = registry();
+    r.register(
+        ModuleSpec {
+            type_name: "Sim",
+            doc: "publishes 9 at start, 0 on reset",
+            ports: vec![
+                PortSpec::slot("reset", PortType::Int, ""),
+                PortSpec::out("obs", PortType::Int, ""),
+            ],
+            config: vec![],
+        },
+        |a| {
+            let mut m = scripted(a);
+            m.on_start = |_, ctx| ctx.publish(1, Value::Int(9));
+            m.on_signal = |_, _, _, ctx| {
+                log("sim: reset");
+                ctx.publish(1, Value::Int(0));
+                Ok(())
+            };
+            Ok(Box::new(m))
+        },
+    )
+    .unwrap();
+    r.register(
+        ModuleSpec {
+            type_name: "Reader",
+            doc: "reads obs when it starts",
+            ports: vec![
+                PortSpec::slot("start", PortType::Int, "").after("obs", "reset"),
+                PortSpec::input("obs", PortType::Int, ""),
+            ],
+            config: vec![],
+        },
+        |a| {
+            let mut m = scripted(a);
+            m.on_signal = |_, _, _, ctx| {
+                let obs = ctx.input(1).and_then(Value::as_int).unwrap_or(-1);
+                log(format!("reader: obs {obs}"));
+                Ok(())
+            };
+            Ok(Box::new(m))
+        },
+    )
+    .unwrap();
+    r
+}
+
+#[test]
+fn an_accepted_delivery_order_is_the_order_the_slots_run_in() {
+    let wiring = |first: &str, second: &str| {
+        format!(
+            "module Source src\nmodule Sim sim\nmodule Reader rdr\nconnect sim.obs, rdr.obs\n\
+             connect src.go, {first}\nconnect src.go, {second}\n"
+        )
+    };
+    let out = run(
+        &mut resettable_registry(),
+        &wiring("sim.reset", "rdr.start"),
+    );
+    assert_eq!(out, Ok(Outcome::Completed));
+    assert_eq!(take_log(), ["sim: reset", "reader: obs 0"]);
+    let err = run(
+        &mut resettable_registry(),
+        &wiring("rdr.start", "sim.reset"),
+    )
+    .unwrap_err();
+    assert!(
+        err.contains("`src.go` reaches `rdr.start` before `sim.reset`"),
+        "{err}"
+    );
+    assert!(err.contains("test.agent:5:1"), "{err}");
+    assert!(take_log().is_empty(), "refused before any module ran");
+}
+
 #[test]
 fn a_failing_handler_names_module_and_port_and_still_finishes() {
     let mut r = registry();

@@ -20,8 +20,8 @@ enum Port {
     /// a physics step was taken (connect the simulator's `stepped`)
     #[port(slot, Any, required)]
     Stepped,
-    /// start recording (connect the manager's episode_start after the simulator's reset)
-    #[port(slot, Any, required)]
+    /// start recording, the reset observation first (connect the manager's `episode_start`)
+    #[port(slot, Any, required, after = observation.reset)]
     EpisodeStart,
     /// the episode ended: write files (connect the manager's episode_end)
     #[port(slot, Int, required)]

@@ -12,8 +12,8 @@ use crate::{object, space_of};
 
 #[derive(Ports)]
 enum Port {
-    /// start an episode standing still (after the simulator's reset) and emit the first state
-    #[port(slot, Int, required)]
+    /// start an episode standing still, from the reset observation, and emit the first state (connect the manager's `episode_start`)
+    #[port(slot, Int, required, after = observation.reset)]
     EpisodeStart,
     /// a physics step of dt (payload) was taken: add r dt, detect falls and the time limit (connect the simulator's `stepped`)
     #[port(slot, Real, required)]
@@ -168,9 +168,13 @@ impl Module for WalkingTaskModule {
         match Port::of(slot)? {
             Port::EpisodeStart => {
                 let obs = object::<Observation>(ctx, Port::Observation)?;
+                // The graph builder has checked the wiring (`after = observation.reset`); this
+                // checks the provider keeps its side: a `reset` that really returns to t = 0.
+                // It matters for observations from a module other than HumanoidSimulator (a
+                // plugin's) and for a task driven outside an agent, as in a unit test.
                 if obs.time != 0.0 {
                     return Err(ModuleError::new(format!(
-                        "episode_start found the simulator at t = {} s: connect the simulator's `reset` to the episode start before the task's `episode_start`",
+                        "episode_start found the observation at t = {} s, not 0: the module feeding `observation` must be back at t = 0 after its `reset`",
                         obs.time
                     )));
                 }
@@ -223,5 +227,41 @@ impl Module for WalkingTaskModule {
             other => return Err(other.unhandled()),
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use skyrs_api::testing::{TestContext, build_with_defaults};
+    use skyrs_humanoid::{JointTargets, Model, SimConfig, Simulator};
+    use std::sync::Arc;
+
+    /// Outside an agent nothing checked the order: a task started on an observation that was
+    /// not reset still refuses, naming the time it found.
+    #[test]
+    fn an_episode_start_on_an_observation_not_reset_is_refused() {
+        let model = Model::bundled();
+        let joints = model.joints.len();
+        let mut sim = Simulator::new(model, SimConfig::default());
+        sim.step(&JointTargets::new(joints));
+        let t = sim.observation().time;
+        assert!(t > 0.0);
+        let mut task = build_with_defaults(&spec(), build, "task", &[]);
+        let mut ctx = TestContext::new();
+        ctx.inputs.insert(
+            Port::Observation.index(),
+            Value::Object(Arc::new(sim.observation().clone())),
+        );
+        let e = task
+            .on_signal(Port::EpisodeStart.index(), &Value::Int(0), &mut ctx)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "episode_start found the observation at t = {t} s, not 0: the module feeding `observation` must be back at t = 0 after its `reset`"
+            )
+        );
+        assert!(ctx.emitted.is_empty(), "no first state");
     }
 }

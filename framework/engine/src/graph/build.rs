@@ -3,8 +3,9 @@
 //! Checks, each reported at the script position that caused it: module types exist; config keys
 //! exist and have the declared types; the module's own config checks pass; connections join
 //! existing ports of compatible kinds and equal types; arity limits hold; required ports are
-//! connected; function calls form no cycle; the sizes the built modules declare on their ports
-//! agree along every connection.
+//! connected; function calls form no cycle; slots that declare a delivery order get each signal
+//! after the slot of the module they read from; the sizes the built modules declare on their
+//! ports agree along every connection.
 
 use super::{Edge, Graph, Node};
 use crate::diag::{Diagnostic, SourceMap, Span, suggestion_hint};
@@ -98,6 +99,7 @@ pub fn build_graph(
     check_arity(&graph, program)?;
     check_required(&graph)?;
     super::schedule::check_call_cycles(&graph)?;
+    super::order::check_delivery_order(&graph)?;
     super::shapes::check_shapes(&graph, &instances)?;
     Ok((graph, instances))
 }

@@ -2,6 +2,7 @@
 
 pub mod build;
 pub mod dot;
+pub mod order;
 pub mod schedule;
 pub mod shapes;
 
