@@ -3,7 +3,7 @@
 
 use skyrs_api::{
     BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
-    PortType, Ports, Value, expect,
+    PortType, Ports, ProviderSlot, Value, expect,
 };
 use skyrs_humanoid::primitives::selectable;
 use skyrs_humanoid::{BalanceReference, Observation, TaskConfig, WalkingTask};
@@ -15,9 +15,9 @@ use crate::{object, space_of};
 /// needs: the physics steps it runs for, its end, and what the task reads.
 #[derive(Ports)]
 enum Port {
-    /// the task side of the protocol: episode_start (after the simulator's reset), the state
-    /// (11) and P(x) of (12), the reward (13) of each action, end_of_episode (true after a
-    /// fall, false at the time limit), and the report
+    /// the task side of the protocol: episode_start (from the reset observation: after the
+    /// simulator's reset), the state (11) and P(x) of (12), the reward (13) of each action,
+    /// end_of_episode (true after a fall, false at the time limit), and the report
     #[port(flatten)]
     Task(TaskPort),
     /// a physics step of dt (payload) was taken: add r dt, detect falls and the time limit (connect the simulator's `stepped`)
@@ -57,10 +57,18 @@ struct Cfg {
 }
 
 pub fn spec() -> ModuleSpec {
-    ModuleSpec::declare::<Port, Cfg>(
+    let mut spec = ModuleSpec::declare::<Port, Cfg>(
         "WalkingTask",
         "The walking task: state (11) x = (mode_st, x_cm, y_cm, mode_pst) with modes left = +1, double = 0, right = -1 and the CoM relative to the midpoint of the soles; P(x) of (12) on `selectable` (0 = chst, 1 = dwnft, 2 = sf); reward (13) r = move_gain v_x dt - step_cost dt, - fall_penalty on a fall, summed over each action. After each action: reward, then state (also when cut off by max_time), then end_of_episode(true on a fall, false at the time limit) if the episode ended.",
-    )
+    );
+    // The first state is read from the observation: the simulator must be reset first.
+    spec.ports[Port::from(TaskPort::EpisodeStart).index()]
+        .after
+        .push(ProviderSlot {
+            input: "observation",
+            slot: "reset",
+        });
+    spec
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
@@ -139,9 +147,13 @@ impl Module for WalkingTaskModule {
         match Port::of(slot)? {
             Port::Task(TaskPort::EpisodeStart) => {
                 let obs = object::<Observation>(ctx, Port::Observation)?;
+                // The graph builder has checked the wiring (`after = observation.reset`); this
+                // checks the provider keeps its side: a `reset` that really returns to t = 0.
+                // It matters for observations from a module other than HumanoidSimulator (a
+                // plugin's) and for a task driven outside an agent, as in a unit test.
                 if obs.time != 0.0 {
                     return Err(ModuleError::new(format!(
-                        "episode_start found the simulator at t = {} s: connect the simulator's `reset` to the episode start before the task's `episode_start`",
+                        "episode_start found the observation at t = {} s, not 0: the module feeding `observation` must be back at t = 0 after its `reset`",
                         obs.time
                     )));
                 }
@@ -197,5 +209,45 @@ impl Module for WalkingTaskModule {
             other => return Err(other.unhandled()),
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use skyrs_api::testing::{TestContext, build_with_defaults};
+    use skyrs_humanoid::{JointTargets, Model, SimConfig, Simulator};
+    use std::sync::Arc;
+
+    /// Outside an agent nothing checked the order: a task started on an observation that was
+    /// not reset still refuses, naming the time it found.
+    #[test]
+    fn an_episode_start_on_an_observation_not_reset_is_refused() {
+        let model = Model::bundled();
+        let joints = model.joints.len();
+        let mut sim = Simulator::new(model, SimConfig::default());
+        sim.step(&JointTargets::new(joints));
+        let t = sim.observation().time;
+        assert!(t > 0.0);
+        let mut task = build_with_defaults(&spec(), build, "task", &[]);
+        let mut ctx = TestContext::new();
+        ctx.inputs.insert(
+            Port::Observation.index(),
+            Value::Object(Arc::new(sim.observation().clone())),
+        );
+        let e = task
+            .on_signal(
+                Port::from(TaskPort::EpisodeStart).index(),
+                &Value::Int(0),
+                &mut ctx,
+            )
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "episode_start found the observation at t = {t} s, not 0: the module feeding `observation` must be back at t = 0 after its `reset`"
+            )
+        );
+        assert!(ctx.emitted.is_empty(), "no first state");
     }
 }
