@@ -4,6 +4,7 @@ pub mod action_logger;
 pub mod csv_file;
 pub mod decision_logger;
 pub mod episode_logger;
+pub mod learner;
 pub mod manager;
 pub mod maze;
 pub mod reward;

@@ -2,14 +2,16 @@
 //! selection. With a table, ∇θ Q(x,u) is the indicator of (x,u), so (1c) adds α·e·Tr to every
 //! entry and α·e'·1 to Q(x,u); a replacing trace sets Tr(x,u) to 1 instead of adding 1.
 //!
-//! Terminal transitions (the task says `end_of_episode(true)`) use V(x') = 0. A cut-off episode
-//! (`end_of_episode(false)`) was already updated when its last state arrived, bootstrapping
-//! from V(x'), as a time limit is not part of the task.
+//! The episode protocol's bookkeeping is [`crate::learner`]'s: terminal transitions (the task
+//! says `end_of_episode(true)`) use V(x') = 0; a cut-off episode (`end_of_episode(false)`) was
+//! already updated when its last state arrived, bootstrapping from V(x'), as a time limit is
+//! not part of the task.
 
+use crate::learner::{EpisodeEvent, EpisodePort, PendingTransition};
 use crate::select::{argmax, boltzmann};
 use skyrs_api::{
     BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleRng, ModuleSpec,
-    PortContext, Ports, RngState, Schedule, Value, expect, rng_from_seed,
+    PortContext, Ports, RngState, Schedule, Value, rng_from_seed,
 };
 
 /// Peng's Q(λ) on a table, without ports: used by the module and by hand-written loops.
@@ -82,18 +84,11 @@ impl TabularQLambda {
 
 #[derive(Ports)]
 enum Port {
-    /// clear traces; the payload (episode number) drives the schedules
-    #[port(slot, Int, required)]
-    EpisodeStart,
+    #[port(flatten)]
+    Episode(EpisodePort),
     /// learn from the last action (if any), then choose and emit the next
     #[port(slot, Int, required)]
     State,
-    /// reward of the last action (several are summed)
-    #[port(slot, Real, required)]
-    Reward,
-    /// the episode ended; true: terminal, learn with V(x') = 0
-    #[port(slot, Bool, required)]
-    EndOfEpisode,
     /// the chosen action
     #[port(signal, Int, name = "action")]
     ActionSignal,
@@ -134,7 +129,7 @@ struct Cfg {
 pub fn spec() -> ModuleSpec {
     ModuleSpec::declare::<Port, Cfg>(
         "TabularQ",
-        "Peng's Q(λ) on a table (states × actions) with replacing traces and Boltzmann selection; α and τ follow schedules over the episode number.",
+        "Peng's Q(λ) on a table (states × actions) with replacing traces and Boltzmann selection; α and τ follow schedules over the episode number (the payload of `episode_start`).",
     )
 }
 
@@ -170,8 +165,7 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         alpha: cfg.alpha,
         tau: cfg.tau,
         rng: rng_from_seed(args.seed),
-        pending: None,
-        reward: 0.0,
+        pending: PendingTransition::default(),
         episode: 0,
         rates: (0.0, 0.0),
         rates_episode: None,
@@ -187,9 +181,8 @@ pub struct TabularQ {
     alpha: Schedule,
     tau: Schedule,
     rng: ModuleRng,
-    /// The last (state, action) awaiting its next state.
-    pending: Option<(usize, usize)>,
-    reward: f64,
+    /// The last (state, action) awaiting its next state, and the reward since.
+    pending: PendingTransition<usize, usize>,
     /// The current episode number (from `episode_start`), for the schedules.
     episode: u64,
     /// α and τ of `rates_episode`: the schedules change per episode, so their `exp` is paid
@@ -214,28 +207,34 @@ impl TabularQ {
         self.rates
     }
 
-    fn learn(&mut self, next: Option<usize>, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        if let Some((x, u)) = self.pending.take() {
-            if self.greedy {
-                return Ok(());
-            }
-            if self.inject_nan_at == Some(self.episode) {
-                self.reward = f64::NAN;
-            }
-            let before = self.table.q[x * self.table.actions + u];
-            let (alpha, _) = self.rates();
-            self.table.update(x, u, self.reward, next, alpha);
-            let td = self.table.q[x * self.table.actions + u] - before;
-            if !td.is_finite() {
-                return Err(ModuleError::diverged(format!(
-                    "Q(x={x}, u={u}) became {td}"
-                )));
-            }
-            if self.publish_td {
-                ctx.set(Port::TdError, td / alpha);
-            }
+    /// Learns the transition (x, u, reward) into `next` (`None`: terminal), unless the run is
+    /// greedy.
+    fn learn(
+        &mut self,
+        (x, u, reward): (usize, usize, f64),
+        next: Option<usize>,
+        ctx: &mut dyn Context,
+    ) -> Result<(), ModuleError> {
+        if self.greedy {
+            return Ok(());
         }
-        self.reward = 0.0;
+        let reward = if self.inject_nan_at == Some(self.episode) {
+            f64::NAN
+        } else {
+            reward
+        };
+        let before = self.table.q[x * self.table.actions + u];
+        let (alpha, _) = self.rates();
+        self.table.update(x, u, reward, next, alpha);
+        let td = self.table.q[x * self.table.actions + u] - before;
+        if !td.is_finite() {
+            return Err(ModuleError::diverged(format!(
+                "Q(x={x}, u={u}) became {td}"
+            )));
+        }
+        if self.publish_td {
+            ctx.set(Port::TdError, td / alpha);
+        }
         Ok(())
     }
 
@@ -265,36 +264,34 @@ impl Module for TabularQ {
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
         match Port::of(slot)? {
-            Port::EpisodeStart => {
-                self.episode = value.as_int().map_or(0, |e| e.max(0) as u64);
-                self.table.clear_traces();
-                self.pending = None;
-                self.reward = 0.0;
-            }
+            Port::Episode(port) => match self.pending.on_signal(port, value)? {
+                EpisodeEvent::Started(episode) => {
+                    self.episode = episode;
+                    self.table.clear_traces();
+                }
+                EpisodeEvent::Terminal(t) => {
+                    let transition = (*t.state, *t.action, t.reward);
+                    self.learn(transition, None, ctx)?;
+                }
+                EpisodeEvent::Rewarded(_) | EpisodeEvent::Ended => {}
+            },
             Port::State => {
                 let x = self.state_index(value)?;
-                self.learn(Some(x), ctx)?;
+                if let Some(t) = self.pending.next_state() {
+                    let transition = (*t.state, *t.action, t.reward);
+                    self.learn(transition, Some(x), ctx)?;
+                }
                 let u = if self.greedy {
                     self.table.greedy(x)
                 } else {
                     let (_, tau) = self.rates();
                     self.table.select(&mut self.rng, x, tau)
                 };
-                self.pending = Some((x, u));
+                self.pending.set_pending(x, u);
                 if self.publish_action {
                     ctx.set(Port::Action, u as i64);
                 }
                 ctx.send(Port::ActionSignal, u as i64);
-            }
-            Port::Reward => {
-                let reward: f64 = expect(Port::Reward, value)?;
-                self.reward += reward;
-            }
-            Port::EndOfEpisode => {
-                if value.as_bool() == Some(true) {
-                    self.learn(None, ctx)?;
-                }
-                self.pending = None;
             }
             other => return Err(other.unhandled()),
         }
@@ -326,8 +323,8 @@ impl Module for TabularQ {
             "q": self.table.q,
             "trace": self.table.trace,
             "rng": RngState::capture(&self.rng),
-            "pending": self.pending,
-            "reward": self.reward,
+            "pending": self.pending.pending(),
+            "reward": self.pending.reward_sum(),
             "episode": self.episode,
         }))
     }
@@ -379,8 +376,7 @@ impl Module for TabularQ {
         self.table.q = q;
         self.table.trace = trace;
         self.rng = rng.restore();
-        self.pending = pending;
-        self.reward = reward;
+        self.pending.restore(pending, reward);
         self.episode = episode;
         Ok(())
     }
@@ -414,5 +410,49 @@ mod tests {
         t.q = vec![0.0, 5.0];
         t.update(0, 0, 1.0, None, 1.0);
         assert_eq!(t.q[0], 1.0);
+    }
+
+    /// The module by the task protocol, on 3 states with one action, γ = 0.5, λ = 0, α = 0.5:
+    /// rewards are summed per action, a terminal end learns with V(x') = 0, a cut-off learns
+    /// nothing more.
+    #[test]
+    fn module_follows_the_task_protocol() {
+        use skyrs_api::ConfigValue;
+        let mut m = skyrs_api::testing::build_with_defaults(
+            &spec(),
+            build,
+            "learner",
+            &[
+                ("states", ConfigValue::Int(3)),
+                ("actions", ConfigValue::Int(1)),
+                ("gamma", ConfigValue::Real(0.5)),
+                ("lambda", ConfigValue::Real(0.0)),
+                ("alpha", Schedule::constant(0.5).to_config()),
+            ],
+        );
+        let mut ctx = skyrs_api::testing::TestContext::new();
+        m.start(&mut ctx).unwrap();
+        let mut send = |port: Port, v: Value| m.on_signal(port.index(), &v, &mut ctx).unwrap();
+        let episode = |p: EpisodePort| Port::from(p);
+        send(episode(EpisodePort::EpisodeStart), Value::Int(0));
+        send(Port::State, Value::Int(0));
+        send(episode(EpisodePort::Reward), Value::Real(1.0));
+        send(episode(EpisodePort::Reward), Value::Real(0.5));
+        // (0, 0, R = 1.5, x' = 1): Q(0) += 0.5·(1.5 + 0.5·0 − 0) = 0.75
+        send(Port::State, Value::Int(1));
+        send(episode(EpisodePort::Reward), Value::Real(2.0));
+        // terminal (1, 0, 2): Q(1) += 0.5·(2 − 0) = 1
+        send(episode(EpisodePort::EndOfEpisode), Value::Bool(true));
+        send(episode(EpisodePort::EpisodeStart), Value::Int(1));
+        send(Port::State, Value::Int(2));
+        send(episode(EpisodePort::Reward), Value::Real(-1.0));
+        // (2, 0, −1, x' = 0): Q(2) += 0.5·(−1 + 0.5·0.75 − 0) = −0.3125
+        send(Port::State, Value::Int(0));
+        // cut off: the answer to state 0 is dropped, Q(0) stays
+        send(episode(EpisodePort::EndOfEpisode), Value::Bool(false));
+        let state = m.save_state().unwrap();
+        assert_eq!(state["q"], serde_json::json!([0.75, 1.0, -0.3125]));
+        assert_eq!(state["pending"], serde_json::Value::Null);
+        assert_eq!(state["reward"], 0.0);
     }
 }

@@ -6,7 +6,8 @@
 //! `state`; after each `action`, the task emits the action's `reward`, then the next `state`
 //! (unless the episode ended in a terminal state), then `end_of_episode` (true: terminal,
 //! false: cut off) if the episode ended. `state`, `selectable` and `report` are published
-//! before each emission, so a reader of them sees the state just emitted.
+//! before each emission, so a reader of them sees the state just emitted. The learner's side,
+//! its slots and bookkeeping, is [`crate::learner`].
 
 use skyrs_api::{
     Action, Context, Module, ModuleError, ModuleRng, PortContext, Ports, Record, RngState, Value,

@@ -22,6 +22,7 @@ use skyrs_api::{
     Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec,
     PortContext, PortShape, Ports, Value, expect,
 };
+use skyrs_modules_core::learner::{EpisodeEvent, EpisodePort, PendingTransition};
 
 /// A state as the FA sees it: features and P(x).
 #[derive(Clone, Debug, PartialEq)]
@@ -170,21 +171,15 @@ pub fn reward_deviation(episode: &Episode) -> f64 {
 /// FittedQ's ports.
 #[derive(Ports)]
 enum Port {
-    /// begin recording an episode
-    #[port(slot, Int, required)]
-    EpisodeStart,
+    /// The task's episode slots; to "learn" the pending transition is to store it as a sample.
+    #[port(flatten)]
+    Episode(EpisodePort),
     /// a state of the task (as the learner sees it)
     #[port(slot, Vector, required)]
     State,
     /// the action taken in the last state (the learner's action)
     #[port(slot, Action, required)]
     Action,
-    /// reward of the last action
-    #[port(slot, Real, required)]
-    Reward,
-    /// true: the last sample is terminal; false: cut off, the unanswered action is dropped
-    #[port(slot, Bool, required)]
-    EndOfEpisode,
     /// close the episode; every `interval` episodes run one iteration (connect the manager's episode_end)
     #[port(slot, Int, required)]
     EpisodeEnd,
@@ -271,8 +266,7 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         interval: cfg.interval as u64,
         fa: None,
         current: Episode::default(),
-        pending: None,
-        reward: 0.0,
+        pending: PendingTransition::default(),
         episodes: 0,
         iterations: 0,
         obs: Observed::default(),
@@ -284,9 +278,8 @@ pub struct FqiModule {
     interval: u64,
     fa: Option<FaRef>,
     current: Episode,
-    /// (index of the state, action taken there) awaiting the next state.
-    pending: Option<(usize, Action)>,
-    reward: f64,
+    /// (index of the state, action taken there) awaiting the next state, and the reward since.
+    pending: PendingTransition<usize, Action>,
     episodes: u64,
     iterations: i64,
     obs: Observed,
@@ -549,11 +542,17 @@ impl Module for FqiModule {
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
         match Port::of(slot)? {
-            Port::EpisodeStart => {
-                self.current = Episode::default();
-                self.pending = None;
-                self.reward = 0.0;
-            }
+            Port::Episode(port) => match self.pending.on_signal(port, value)? {
+                EpisodeEvent::Started(_) => self.current = Episode::default(),
+                EpisodeEvent::Rewarded(r) => self.current.ret += r,
+                EpisodeEvent::Terminal(t) => self.current.samples.push(Sample {
+                    x: *t.state,
+                    u: std::mem::take(t.action),
+                    reward: t.reward,
+                    next: None,
+                }),
+                EpisodeEvent::Ended => {}
+            },
             Port::State => {
                 self.obs
                     .observe(value, ctx, Port::Features, Port::Selectable)?;
@@ -562,41 +561,22 @@ impl Module for FqiModule {
                     x: std::mem::take(&mut self.obs.x),
                     sel: self.obs.sel().map(<[i64]>::to_vec),
                 });
-                if let Some((x, u)) = self.pending.take() {
+                if let Some(t) = self.pending.next_state() {
                     self.current.samples.push(Sample {
-                        x,
-                        u,
-                        reward: self.reward,
+                        x: *t.state,
+                        u: std::mem::take(t.action),
+                        reward: t.reward,
                         next: Some(idx),
                     });
                 }
-                self.reward = 0.0;
                 // The action answering this state arrives next.
-                self.pending = Some((idx, Action::default()));
+                self.pending.set_pending(idx, Action::default());
             }
             Port::Action => {
                 let a: &Action = expect(Port::Action, value)?;
-                if let Some((_, u)) = &mut self.pending {
+                if let Some((_, u)) = self.pending.pending_mut() {
                     u.clone_from(a);
                 }
-            }
-            Port::Reward => {
-                let r: f64 = expect(Port::Reward, value)?;
-                self.reward += r;
-                self.current.ret += r;
-            }
-            Port::EndOfEpisode => {
-                if value.as_bool() == Some(true)
-                    && let Some((x, u)) = self.pending.take()
-                {
-                    self.current.samples.push(Sample {
-                        x,
-                        u,
-                        reward: self.reward,
-                        next: None,
-                    });
-                }
-                self.pending = None;
             }
             Port::EpisodeEnd => {
                 self.fqi.add_episode(std::mem::take(&mut self.current));
@@ -793,14 +773,30 @@ mod tests {
             m.on_signal(slot.index(), &v, ctx).unwrap()
         };
         // episode 0, terminal: x0 -a1-> (r 1) x1 -a0-> (r 2) end
-        send(Port::EpisodeStart, Value::Int(0), &mut ctx);
+        send(
+            Port::Episode(EpisodePort::EpisodeStart),
+            Value::Int(0),
+            &mut ctx,
+        );
         send(Port::State, x(1.0), &mut ctx);
         send(Port::Action, act(1), &mut ctx);
-        send(Port::Reward, Value::Real(1.0), &mut ctx);
+        send(
+            Port::Episode(EpisodePort::Reward),
+            Value::Real(1.0),
+            &mut ctx,
+        );
         send(Port::State, x(0.5), &mut ctx);
         send(Port::Action, act(0), &mut ctx);
-        send(Port::Reward, Value::Real(2.0), &mut ctx);
-        send(Port::EndOfEpisode, Value::Bool(true), &mut ctx);
+        send(
+            Port::Episode(EpisodePort::Reward),
+            Value::Real(2.0),
+            &mut ctx,
+        );
+        send(
+            Port::Episode(EpisodePort::EndOfEpisode),
+            Value::Bool(true),
+            &mut ctx,
+        );
         send(Port::EpisodeEnd, Value::Int(0), &mut ctx);
         assert_eq!(
             fa.lock().params(),
@@ -808,13 +804,25 @@ mod tests {
             "no iteration after 1 of 2 episodes"
         );
         // episode 1, cut off: the action answering the last state is dropped
-        send(Port::EpisodeStart, Value::Int(1), &mut ctx);
+        send(
+            Port::Episode(EpisodePort::EpisodeStart),
+            Value::Int(1),
+            &mut ctx,
+        );
         send(Port::State, x(1.0), &mut ctx);
         send(Port::Action, act(0), &mut ctx);
-        send(Port::Reward, Value::Real(-1.0), &mut ctx);
+        send(
+            Port::Episode(EpisodePort::Reward),
+            Value::Real(-1.0),
+            &mut ctx,
+        );
         send(Port::State, x(1.0), &mut ctx);
         send(Port::Action, act(0), &mut ctx);
-        send(Port::EndOfEpisode, Value::Bool(false), &mut ctx);
+        send(
+            Port::Episode(EpisodePort::EndOfEpisode),
+            Value::Bool(false),
+            &mut ctx,
+        );
         send(Port::EpisodeEnd, Value::Int(1), &mut ctx);
         let state = m.save_state().unwrap();
         let best: Vec<Episode> = state["best"]

@@ -17,20 +17,99 @@ use crate::fa::{FaRef, check_len};
 use crate::learners::qlambda::{Cfg, LearnerPort, Observed, PengQ, TraceKind, episode_of};
 use skyrs_api::{
     Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleRng,
-    ModuleSpec, PortContext, PortShape, Ports, Value, expect, rng_from_seed,
+    ModuleSpec, PortContext, PortShape, Ports, Value, rng_from_seed,
 };
+use skyrs_modules_core::learner::{EpisodeEvent, EpisodePort, PendingTransition, Transition};
+
+/// What the hierarchy chose at a state: the lower module m (an action of the higher FA) and
+/// m's action, whose `space` is m.
+#[derive(Clone, Debug, Default)]
+struct Decision {
+    module: Action,
+    action: Action,
+}
+
+/// The two layers: their FAs and their Peng's Q(λ).
+struct Layers {
+    higher: FaRef,
+    lowers: Vec<FaRef>,
+    higher_q: PengQ,
+    lower_q: Vec<PengQ>,
+}
+
+impl Layers {
+    fn clear_traces(&mut self) {
+        self.higher_q.clear_traces();
+        self.lower_q.iter_mut().for_each(PengQ::clear_traces);
+    }
+
+    /// Learns the transition `t` into `next` (`None`: terminal). Returns e' of the higher layer.
+    fn learn(
+        &mut self,
+        t: &Transition<'_, Observed, Decision>,
+        next: Option<(&[f64], Option<&[i64]>)>,
+        alpha: f64,
+    ) -> f64 {
+        let (x, decision) = (&*t.state, &*t.action);
+        let mut h = self.higher.lock();
+        let v_next = next.map_or(0.0, |(x, sel)| self.higher_q.max_value(&mut *h, x, sel));
+        let td = self.higher_q.update(
+            &mut *h,
+            &x.x,
+            x.sel(),
+            &decision.module,
+            t.reward,
+            v_next,
+            alpha,
+        );
+        drop(h);
+        let m = decision.module.index;
+        let mut l = self.lowers[m].lock();
+        self.lower_q[m].update(
+            &mut *l,
+            &x.x,
+            None,
+            &decision.action,
+            t.reward,
+            v_next,
+            alpha,
+        );
+        td.e_prime
+    }
+
+    /// Chooses at `x`: the lower module, then its action.
+    fn choose(
+        &self,
+        x: &Observed,
+        tau: f64,
+        greedy: bool,
+        rng: &mut ModuleRng,
+        decision: &mut Decision,
+    ) {
+        {
+            let mut h = self.higher.lock();
+            if greedy {
+                h.greedy(&x.x, x.sel(), &mut decision.module);
+            } else {
+                h.select(&x.x, x.sel(), tau, rng, &mut decision.module);
+            }
+        }
+        let m = decision.module.index;
+        let mut l = self.lowers[m].lock();
+        if greedy {
+            l.greedy(&x.x, None, &mut decision.action);
+        } else {
+            l.select(&x.x, None, tau, rng, &mut decision.action);
+        }
+        decision.action.space = m;
+    }
+}
 
 /// The two-layer learner without ports.
 pub struct CohenHrl {
-    pub higher: FaRef,
-    pub lowers: Vec<FaRef>,
-    higher_q: PengQ,
-    lower_q: Vec<PengQ>,
-    /// The state of the pending decision, the module chosen there and its action.
-    last: Observed,
-    module: Action,
-    action: Action,
-    pending: bool,
+    layers: Layers,
+    /// The state of the pending decision, the decision and the reward since.
+    pending: PendingTransition<Observed, Decision>,
 }
 
 impl CohenHrl {
@@ -54,58 +133,30 @@ impl CohenHrl {
             .map(|l| PengQ::new(l.lock().num_params(), gamma, lambda, trace))
             .collect();
         Ok(Self {
-            higher,
-            lowers,
-            higher_q,
-            lower_q,
-            last: Observed::default(),
-            module: Action::default(),
-            action: Action::default(),
-            pending: false,
+            layers: Layers {
+                higher,
+                lowers,
+                higher_q,
+                lower_q,
+            },
+            pending: PendingTransition::default(),
         })
     }
 
     pub fn begin_episode(&mut self) {
-        self.higher_q.clear_traces();
-        self.lower_q.iter_mut().for_each(PengQ::clear_traces);
-        self.pending = false;
+        self.layers.clear_traces();
+        self.pending.start_episode();
     }
 
-    /// Learns the pending transition with reward `reward` into `next` (`None`: terminal).
-    /// Returns e' of the higher layer.
-    pub(crate) fn learn(
+    /// A state x' arrived (`next`): learns the pending transition bootstrapping from V_H(x'),
+    /// unless `alpha` is `None` (a greedy run). Returns e' of the higher layer.
+    pub(crate) fn learn_into(
         &mut self,
-        reward: f64,
-        next: Option<(&[f64], Option<&[i64]>)>,
-        alpha: f64,
+        next: (&[f64], Option<&[i64]>),
+        alpha: Option<f64>,
     ) -> Option<f64> {
-        if !self.pending {
-            return None;
-        }
-        let mut h = self.higher.lock();
-        let v_next = next.map_or(0.0, |(x, sel)| self.higher_q.max_value(&mut *h, x, sel));
-        let td = self.higher_q.update(
-            &mut *h,
-            &self.last.x,
-            self.last.sel(),
-            &self.module,
-            reward,
-            v_next,
-            alpha,
-        );
-        drop(h);
-        let m = self.module.index;
-        let mut l = self.lowers[m].lock();
-        self.lower_q[m].update(
-            &mut *l,
-            &self.last.x,
-            None,
-            &self.action,
-            reward,
-            v_next,
-            alpha,
-        );
-        Some(td.e_prime)
+        let t = self.pending.next_state()?;
+        alpha.map(|alpha| self.layers.learn(&t, Some(next), alpha))
     }
 
     /// Chooses the action at `obs` (which becomes the pending state).
@@ -116,25 +167,10 @@ impl CohenHrl {
         greedy: bool,
         rng: &mut ModuleRng,
     ) -> &Action {
-        self.last.clone_from(obs);
-        {
-            let mut h = self.higher.lock();
-            if greedy {
-                h.greedy(&self.last.x, self.last.sel(), &mut self.module);
-            } else {
-                h.select(&self.last.x, self.last.sel(), tau, rng, &mut self.module);
-            }
-        }
-        let m = self.module.index;
-        let mut l = self.lowers[m].lock();
-        if greedy {
-            l.greedy(&self.last.x, None, &mut self.action);
-        } else {
-            l.select(&self.last.x, None, tau, rng, &mut self.action);
-        }
-        self.action.space = m;
-        self.pending = true;
-        &self.action
+        let (x, decision) = self.pending.set_pending_in_place();
+        x.clone_from(obs);
+        self.layers.choose(x, tau, greedy, rng, decision);
+        &decision.action
     }
 
     /// Port-free step for loops and tests: learn from `reward` into state `x` (with `sel`), then
@@ -150,9 +186,8 @@ impl CohenHrl {
         greedy: bool,
         rng: &mut ModuleRng,
     ) -> Action {
-        if !greedy {
-            self.learn(reward, Some((x, sel)), alpha);
-        }
+        self.pending.add_reward(reward);
+        self.learn_into((x, sel), (!greedy).then_some(alpha));
         let obs = Observed {
             x: x.to_vec(),
             sel: sel.map(<[i64]>::to_vec).unwrap_or_default(),
@@ -163,16 +198,18 @@ impl CohenHrl {
 
     /// Port-free end of an episode.
     pub fn end(&mut self, reward: f64, terminal: bool, alpha: f64) {
-        if terminal {
-            self.learn(reward, None, alpha);
+        self.pending.add_reward(reward);
+        if let Some(t) = self.pending.end_episode(terminal) {
+            self.layers.learn(&t, None, alpha);
         }
-        self.pending = false;
     }
 }
 
 /// CohenHRL's ports.
 #[derive(Ports)]
 enum Port {
+    #[port(flatten)]
+    Episode(EpisodePort),
     #[port(flatten)]
     Learner(LearnerPort),
     /// FA of the higher module: a discrete FA with one action per lower module
@@ -210,7 +247,6 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         rng: rng_from_seed(args.seed),
         hrl: None,
         obs: Observed::default(),
-        reward: 0.0,
         episode: 0,
     }))
 }
@@ -220,7 +256,6 @@ pub struct HrlModule {
     rng: ModuleRng,
     hrl: Option<CohenHrl>,
     obs: Observed,
-    reward: f64,
     /// N_eps of the episode in progress, read from `episode` at `episode_start` (see QLambda).
     episode: u64,
 }
@@ -278,11 +313,20 @@ impl Module for HrlModule {
         let greedy = ctx.run_info().greedy;
         let n_eps = self.episode;
         match Port::of(slot)? {
-            Port::Learner(LearnerPort::EpisodeStart) => {
-                self.episode = episode_of::<Port>(ctx);
-                hrl.begin_episode();
-                self.reward = 0.0;
-            }
+            Port::Episode(port) => match hrl.pending.on_signal(port, value)? {
+                EpisodeEvent::Started(_) => {
+                    self.episode = episode_of::<Port>(ctx);
+                    hrl.layers.clear_traces();
+                }
+                // Its e' is not published or checked for divergence (QLambda does both): a
+                // diverged θ is caught at the next update from a state.
+                EpisodeEvent::Terminal(t) => {
+                    if !greedy {
+                        hrl.layers.learn(&t, None, self.cfg.alpha.at(n_eps));
+                    }
+                }
+                EpisodeEvent::Rewarded(_) | EpisodeEvent::Ended => {}
+            },
             Port::Learner(LearnerPort::State) => {
                 self.obs.observe(
                     value,
@@ -290,33 +334,20 @@ impl Module for HrlModule {
                     Port::from(LearnerPort::Features),
                     Port::from(LearnerPort::Selectable),
                 )?;
-                check_len(&self.obs.x, hrl.higher.lock().feature_len())?;
-                if !greedy {
-                    let alpha = self.cfg.alpha.at(n_eps);
-                    if let Some(td) =
-                        hrl.learn(self.reward, Some((&self.obs.x, self.obs.sel())), alpha)
-                    {
-                        if !td.is_finite() {
-                            return Err(ModuleError::diverged(format!("the TD error became {td}")));
-                        }
-                        ctx.set(Port::TdError, td);
+                check_len(&self.obs.x, hrl.layers.higher.lock().feature_len())?;
+                let alpha = (!greedy).then(|| self.cfg.alpha.at(n_eps));
+                if let Some(td) = hrl.learn_into((&self.obs.x, self.obs.sel()), alpha) {
+                    if !td.is_finite() {
+                        return Err(ModuleError::diverged(format!("the TD error became {td}")));
                     }
+                    ctx.set(Port::TdError, td);
                 }
-                self.reward = 0.0;
                 let a = hrl
                     .act(&self.obs, self.cfg.tau.at(n_eps), greedy, &mut self.rng)
                     .clone();
                 ctx.set(Port::Module, a.space as i64);
                 ctx.set(Port::Action, a.clone());
                 ctx.send(Port::ActionSignal, a);
-            }
-            Port::Learner(LearnerPort::Reward) => {
-                self.reward += expect::<f64, _>(LearnerPort::Reward, value)?;
-            }
-            Port::Learner(LearnerPort::EndOfEpisode) => {
-                let terminal = value.as_bool() == Some(true) && !greedy;
-                hrl.end(self.reward, terminal, self.cfg.alpha.at(n_eps));
-                self.reward = 0.0;
             }
             other => return Err(other.unhandled()),
         }
@@ -437,7 +468,7 @@ mod tests {
         ctx.inputs
             .insert(Port::from(LearnerPort::Episode).index(), Value::Int(0));
         m.on_signal(
-            Port::from(LearnerPort::EpisodeStart).index(),
+            Port::from(EpisodePort::EpisodeStart).index(),
             &Value::Int(0),
             &mut ctx,
         )
@@ -450,7 +481,7 @@ mod tests {
         .unwrap();
         let chosen = ctx.take_emitted()[0].1.as_action().unwrap().space;
         m.on_signal(
-            Port::from(LearnerPort::Reward).index(),
+            Port::from(EpisodePort::Reward).index(),
             &Value::Real(1.0),
             &mut ctx,
         )
@@ -459,7 +490,7 @@ mod tests {
         ctx.inputs
             .insert(Port::from(LearnerPort::Episode).index(), Value::Int(1000));
         m.on_signal(
-            Port::from(LearnerPort::EndOfEpisode).index(),
+            Port::from(EpisodePort::EndOfEpisode).index(),
             &Value::Bool(true),
             &mut ctx,
         )

@@ -23,6 +23,7 @@ use skyrs_api::{
     Action, BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleRng,
     ModuleSpec, PortContext, PortShape, Ports, RngState, Schedule, Value, expect, rng_from_seed,
 };
+use skyrs_modules_core::learner::{EpisodeEvent, EpisodePort, PendingTransition, Transition};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -232,22 +233,14 @@ impl Observed {
     }
 }
 
-/// The ports every Peng's Q(λ)-style learner has (`QLambda`, `FittedQ`, `CohenHRL`): the task
-/// side of the decision loop and the basis.
+/// The ports every learner on an FA has (`QLambda`, `CohenHRL`) besides the episode slots
+/// ([`EpisodePort`], flattened beside these): the state, P(x), the basis and the schedules'
+/// episode number.
 #[derive(Ports)]
 pub(crate) enum LearnerPort {
-    /// clear traces and the pending transition
-    #[port(slot, Int, required)]
-    EpisodeStart,
     /// a decision is needed: learn from the pending transition (bootstrapping from this state), then choose and emit the next action
     #[port(slot, Vector, required)]
     State,
-    /// reward of the last action (several are summed)
-    #[port(slot, Real, required)]
-    Reward,
-    /// true: terminal, learn the pending transition with V(x') = 0; false (cut off): drop it
-    #[port(slot, Bool, required)]
-    EndOfEpisode,
     /// episode number N_eps for the schedules (default 0)
     #[port(input, Int)]
     Episode,
@@ -262,6 +255,8 @@ pub(crate) enum LearnerPort {
 /// QLambda's ports.
 #[derive(Ports)]
 enum Port {
+    #[port(flatten)]
+    Episode(EpisodePort),
     #[port(flatten)]
     Learner(LearnerPort),
     /// the function approximator to learn (an FA module's `fa`)
@@ -330,17 +325,15 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         tau: cfg.tau,
         rng: rng_from_seed(args.seed),
         fa: None,
-        pending: false,
-        last: Observed::default(),
+        pending: PendingTransition::default(),
         next: Observed::default(),
-        action: Action::default(),
-        reward: 0.0,
         episode: 0,
         alternatives: Vec::new(),
     }))
 }
 
-/// The module: drives [`PengQ`] by the task protocol.
+/// The module: drives [`PengQ`] by the task protocol, whose bookkeeping is
+/// [`PendingTransition`]'s.
 ///
 /// On `state(x')`: if a transition (x, u) is pending, update with V(x') over P(x'); then choose
 /// u' at x' (greedy under `--greedy`, else the FA's exploration at τ), emit it and keep (x', u')
@@ -353,11 +346,10 @@ pub struct QLambda {
     tau: Schedule,
     rng: ModuleRng,
     fa: Option<FaRef>,
-    pending: bool,
-    last: Observed,
+    /// φ(x) and P(x) of the pending state, the action chosen there and the reward since.
+    pending: PendingTransition<Observed, Action>,
+    /// The state that just arrived, before it becomes the pending one.
     next: Observed,
-    action: Action,
-    reward: f64,
     /// N_eps of the episode in progress, read from `episode` when it starts: the manager
     /// publishes the next number while it handles `end_of_episode`, so a read at the last
     /// update would depend on whether this module's `end_of_episode` slot is connected before
@@ -367,37 +359,38 @@ pub struct QLambda {
     alternatives: Vec<Alternative>,
 }
 
-impl QLambda {
-    fn learn(&mut self, terminal: bool, ctx: &mut dyn Context) -> Result<(), ModuleError> {
-        if !self.pending || ctx.run_info().greedy {
-            return Ok(());
-        }
-        let alpha = self.alpha.at(self.episode);
-        let handle = self.fa.as_ref().expect("started");
-        let mut fa = handle.lock();
-        let v_next = if terminal {
-            0.0
-        } else {
-            self.peng.max_value(&mut *fa, &self.next.x, self.next.sel())
-        };
-        let td = self.peng.update(
-            &mut *fa,
-            &self.last.x,
-            self.last.sel(),
-            &self.action,
-            self.reward,
-            v_next,
-            alpha,
-        );
-        if !td.e_prime.is_finite() {
-            return Err(ModuleError::diverged(format!(
-                "the TD error became {}",
-                td.e_prime
-            )));
-        }
-        ctx.set(Port::TdError, td.e_prime);
-        Ok(())
+/// Updates `fa` by [`PengQ`] for the transition `t` into `next` (`None`: terminal) at step
+/// size `alpha`, and publishes e'.
+fn learn(
+    peng: &mut PengQ,
+    fa: &FaRef,
+    t: &Transition<'_, Observed, Action>,
+    next: Option<&Observed>,
+    alpha: f64,
+    ctx: &mut dyn Context,
+) -> Result<(), ModuleError> {
+    let mut fa = fa.lock();
+    let v_next = match next {
+        None => 0.0,
+        Some(next) => peng.max_value(&mut *fa, &next.x, next.sel()),
+    };
+    let td = peng.update(
+        &mut *fa,
+        &t.state.x,
+        t.state.sel(),
+        t.action,
+        t.reward,
+        v_next,
+        alpha,
+    );
+    if !td.e_prime.is_finite() {
+        return Err(ModuleError::diverged(format!(
+            "the TD error became {}",
+            td.e_prime
+        )));
     }
+    ctx.set(Port::TdError, td.e_prime);
+    Ok(())
 }
 
 impl Module for QLambda {
@@ -423,13 +416,21 @@ impl Module for QLambda {
         value: &Value,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
+        let fa = self.fa.as_ref().expect("started");
         match Port::of(slot)? {
-            Port::Learner(LearnerPort::EpisodeStart) => {
-                self.episode = episode_of::<Port>(ctx);
-                self.peng.clear_traces();
-                self.pending = false;
-                self.reward = 0.0;
-            }
+            Port::Episode(port) => match self.pending.on_signal(port, value)? {
+                EpisodeEvent::Started(_) => {
+                    self.episode = episode_of::<Port>(ctx);
+                    self.peng.clear_traces();
+                }
+                EpisodeEvent::Terminal(t) => {
+                    if !ctx.run_info().greedy {
+                        let alpha = self.alpha.at(self.episode);
+                        learn(&mut self.peng, fa, &t, None, alpha, ctx)?;
+                    }
+                }
+                EpisodeEvent::Rewarded(_) | EpisodeEvent::Ended => {}
+            },
             Port::Learner(LearnerPort::State) => {
                 self.next.observe(
                     value,
@@ -437,54 +438,42 @@ impl Module for QLambda {
                     Port::from(LearnerPort::Features),
                     Port::from(LearnerPort::Selectable),
                 )?;
-                let features = self.fa.as_ref().expect("started").lock().feature_len();
-                check_len(&self.next.x, features)?;
-                self.learn(false, ctx)?;
-                std::mem::swap(&mut self.last, &mut self.next);
-                let handle = self.fa.as_ref().expect("started");
-                let mut fa = handle.lock();
+                check_len(&self.next.x, fa.lock().feature_len())?;
+                if let Some(t) = self.pending.next_state()
+                    && !ctx.run_info().greedy
+                {
+                    let alpha = self.alpha.at(self.episode);
+                    learn(&mut self.peng, fa, &t, Some(&self.next), alpha, ctx)?;
+                }
+                // The state that arrived becomes the pending one; its old buffers take the next.
+                let (last, action) = self.pending.set_pending_in_place();
+                std::mem::swap(last, &mut self.next);
+                let mut fa = fa.lock();
                 let explain = ctx.is_linked(Port::Decision);
                 let greedy = ctx.run_info().greedy;
                 let tau = (!greedy).then(|| self.tau.at(self.episode));
                 let q = match tau {
-                    None => fa.greedy(&self.last.x, self.last.sel(), &mut self.action),
+                    None => fa.greedy(&last.x, last.sel(), action),
                     Some(tau) if explain => fa.select_explained(
-                        &self.last.x,
-                        self.last.sel(),
+                        &last.x,
+                        last.sel(),
                         tau,
                         &mut self.rng,
-                        &mut self.action,
+                        action,
                         &mut self.alternatives,
                     ),
-                    Some(tau) => fa.select(
-                        &self.last.x,
-                        self.last.sel(),
-                        tau,
-                        &mut self.rng,
-                        &mut self.action,
-                    ),
+                    Some(tau) => fa.select(&last.x, last.sel(), tau, &mut self.rng, action),
                 };
                 drop(fa);
-                self.pending = true;
-                self.reward = 0.0;
-                ctx.set(Port::Action, self.action.clone());
-                ctx.send(Port::ActionSignal, self.action.clone());
+                ctx.set(Port::Action, action.clone());
+                ctx.send(Port::ActionSignal, action.clone());
                 if explain {
                     if greedy {
                         self.alternatives.clear();
                     }
-                    let record = decision_record(value, &self.action, q, tau, &self.alternatives);
+                    let record = decision_record(value, action, q, tau, &self.alternatives);
                     ctx.send(Port::Decision, record);
                 }
-            }
-            Port::Learner(LearnerPort::Reward) => {
-                self.reward += expect::<f64, _>(LearnerPort::Reward, value)?;
-            }
-            Port::Learner(LearnerPort::EndOfEpisode) => {
-                if value.as_bool() == Some(true) {
-                    self.learn(true, ctx)?;
-                }
-                self.pending = false;
             }
             other => return Err(other.unhandled()),
         }
@@ -504,7 +493,8 @@ impl Module for QLambda {
         self.peng.set_trace(&trace);
         let rng: RngState = serde_json::from_value(state["rng"].clone()).map_err(bad)?;
         self.rng = rng.restore();
-        self.pending = false;
+        // Checkpoints are at episode boundaries, where nothing is pending.
+        self.pending.start_episode();
         Ok(())
     }
 }
@@ -517,6 +507,11 @@ mod tests {
 
     /// The index of learner port `p` in QLambda's ports.
     fn learner(p: LearnerPort) -> usize {
+        Port::from(p).index()
+    }
+
+    /// The index of episode slot `p` in QLambda's ports.
+    fn slot(p: EpisodePort) -> usize {
         Port::from(p).index()
     }
     use crate::fa::linear::LinearFa;
@@ -691,7 +686,7 @@ mod tests {
         let fa = FaRef::new(LinearFa::new(2, 1, 0.0));
         let (mut m, mut ctx) = module_with(fa.clone(), false);
         let theta = |fa: &FaRef| fa.lock().params();
-        m.on_signal(learner(LearnerPort::EpisodeStart), &Value::Int(0), &mut ctx)
+        m.on_signal(slot(EpisodePort::EpisodeStart), &Value::Int(0), &mut ctx)
             .unwrap();
         m.on_signal(
             learner(LearnerPort::State),
@@ -726,7 +721,7 @@ mod tests {
             .collect();
         assert_eq!(probs, vec![1.0]);
         assert_eq!(record["value"], serde_json::json!(0.0));
-        m.on_signal(learner(LearnerPort::Reward), &Value::Real(1.0), &mut ctx)
+        m.on_signal(slot(EpisodePort::Reward), &Value::Real(1.0), &mut ctx)
             .unwrap();
         // x' = (0, 1): target 1 + 0.5·0 = 1, α = 0.3 ⇒ θ_0 = 0.3
         m.on_signal(
@@ -737,17 +732,17 @@ mod tests {
         .unwrap();
         assert_eq!(theta(&fa), vec![0.3, 0.0]);
         // terminal: V(x') = 0, reward 2 ⇒ θ_1 += 0.3·2
-        m.on_signal(learner(LearnerPort::Reward), &Value::Real(2.0), &mut ctx)
+        m.on_signal(slot(EpisodePort::Reward), &Value::Real(2.0), &mut ctx)
             .unwrap();
         m.on_signal(
-            learner(LearnerPort::EndOfEpisode),
+            slot(EpisodePort::EndOfEpisode),
             &Value::Bool(true),
             &mut ctx,
         )
         .unwrap();
         assert_eq!(theta(&fa), vec![0.3, 0.6]);
         // cut off: the state before it was learned from; the end itself changes nothing
-        m.on_signal(learner(LearnerPort::EpisodeStart), &Value::Int(1), &mut ctx)
+        m.on_signal(slot(EpisodePort::EpisodeStart), &Value::Int(1), &mut ctx)
             .unwrap();
         m.on_signal(
             learner(LearnerPort::State),
@@ -755,7 +750,7 @@ mod tests {
             &mut ctx,
         )
         .unwrap();
-        m.on_signal(learner(LearnerPort::Reward), &Value::Real(0.0), &mut ctx)
+        m.on_signal(slot(EpisodePort::Reward), &Value::Real(0.0), &mut ctx)
             .unwrap();
         m.on_signal(
             learner(LearnerPort::State),
@@ -767,7 +762,7 @@ mod tests {
         // target 0 + 0.5·0.6 = 0.3 = Q(x, u): no change
         assert!((before[0] - 0.3).abs() < 1e-15);
         m.on_signal(
-            learner(LearnerPort::EndOfEpisode),
+            slot(EpisodePort::EndOfEpisode),
             &Value::Bool(false),
             &mut ctx,
         )
@@ -783,7 +778,7 @@ mod tests {
         let (mut m, mut ctx) = module_with(fa.clone(), false);
         ctx.inputs
             .insert(learner(LearnerPort::Episode), Value::Int(0));
-        m.on_signal(learner(LearnerPort::EpisodeStart), &Value::Int(0), &mut ctx)
+        m.on_signal(slot(EpisodePort::EpisodeStart), &Value::Int(0), &mut ctx)
             .unwrap();
         m.on_signal(
             learner(LearnerPort::State),
@@ -791,13 +786,13 @@ mod tests {
             &mut ctx,
         )
         .unwrap();
-        m.on_signal(learner(LearnerPort::Reward), &Value::Real(1.0), &mut ctx)
+        m.on_signal(slot(EpisodePort::Reward), &Value::Real(1.0), &mut ctx)
             .unwrap();
         // α(1000) = max(0.05, 0.3·e^−2) = 0.05; α(0) = 0.3
         ctx.inputs
             .insert(learner(LearnerPort::Episode), Value::Int(1000));
         m.on_signal(
-            learner(LearnerPort::EndOfEpisode),
+            slot(EpisodePort::EndOfEpisode),
             &Value::Bool(true),
             &mut ctx,
         )
@@ -810,7 +805,7 @@ mod tests {
         let fa = FaRef::new(LinearFa::new(1, 2, 0.0));
         fa.lock().set_params(&[0.0, 1.0]).unwrap();
         let (mut m, mut ctx) = module_with(fa.clone(), true);
-        m.on_signal(learner(LearnerPort::EpisodeStart), &Value::Int(0), &mut ctx)
+        m.on_signal(slot(EpisodePort::EpisodeStart), &Value::Int(0), &mut ctx)
             .unwrap();
         m.on_signal(
             learner(LearnerPort::State),
@@ -818,10 +813,10 @@ mod tests {
             &mut ctx,
         )
         .unwrap();
-        m.on_signal(learner(LearnerPort::Reward), &Value::Real(5.0), &mut ctx)
+        m.on_signal(slot(EpisodePort::Reward), &Value::Real(5.0), &mut ctx)
             .unwrap();
         m.on_signal(
-            learner(LearnerPort::EndOfEpisode),
+            slot(EpisodePort::EndOfEpisode),
             &Value::Bool(true),
             &mut ctx,
         )
