@@ -8,7 +8,8 @@
 //! false: cut off) if the episode ended. `state` and `selectable` are published before each
 //! emission, so a reader of them sees the state just emitted; `report` is published at least
 //! when an episode starts and when it ends (so a reader at the episode's end sees its final
-//! report; [`TaskModule`] publishes it then only).
+//! report; [`TaskModule`] publishes it then only). The learner's side, its slots and
+//! bookkeeping, is [`crate::learner`].
 //!
 //! States travel as vectors (a point x) or as integers (a numbered state, for tables), and
 //! actions as [`Action`]s or integers: a task chooses with [`EpisodicTask::State`] and
