@@ -66,11 +66,11 @@ impl Value {
         )
     }
 
-    /// This value's bit in a [`PortType::admitted`] mask: one bit per variant, so checking a
-    /// value against a port's type is one AND.
+    /// Which variant the value is (its type's [`PortType::tag`]): one byte to load, so checking
+    /// a value against a port's type is one compare.
     #[inline]
-    pub fn type_bit(&self) -> u16 {
-        1 << match self {
+    pub fn tag(&self) -> u8 {
+        match self {
             Value::Unit => 0,
             Value::Bool(_) => 1,
             Value::Int(_) => 2,
@@ -270,14 +270,13 @@ impl PortType {
     /// Whether a value belongs to this type (objects are checked by the producer).
     #[inline]
     pub fn admits(self, value: &Value) -> bool {
-        self.admitted() & value.type_bit() != 0
+        self.tag().is_none_or(|tag| tag == value.tag())
     }
 
-    /// The [`Value::type_bit`]s of the values this type admits: its own variant's, every
-    /// object's for an object type (the Rust type inside is the producer's to check), all of
-    /// them for `Any`.
-    pub const fn admitted(self) -> u16 {
-        1 << match self {
+    /// The [`Value::tag`] of the values of this type: one variant's, every object's for an
+    /// object type (the Rust type inside is the producer's to check); `None` for `Any`.
+    pub const fn tag(self) -> Option<u8> {
+        Some(match self {
             PortType::Unit => 0,
             PortType::Bool => 1,
             PortType::Int => 2,
@@ -288,8 +287,8 @@ impl PortType {
             PortType::Record => 7,
             PortType::Text => 8,
             PortType::Object(_) => 9,
-            PortType::Any => return (1 << 10) - 1,
-        }
+            PortType::Any => return None,
+        })
     }
 }
 

@@ -211,7 +211,9 @@ impl TabularQ {
     /// greedy.
     fn learn(
         &mut self,
-        (x, u, reward): (usize, usize, f64),
+        x: usize,
+        u: usize,
+        reward: f64,
         next: Option<usize>,
         ctx: &mut dyn Context,
     ) -> Result<(), ModuleError> {
@@ -270,16 +272,16 @@ impl Module for TabularQ {
                     self.table.clear_traces();
                 }
                 EpisodeEvent::Terminal(t) => {
-                    let transition = (*t.state, *t.action, t.reward);
-                    self.learn(transition, None, ctx)?;
+                    let (x, u, reward) = (*t.state, *t.action, t.reward);
+                    self.learn(x, u, reward, None, ctx)?;
                 }
                 EpisodeEvent::Rewarded(_) | EpisodeEvent::Ended => {}
             },
             Port::State => {
                 let x = self.state_index(value)?;
                 if let Some(t) = self.pending.next_state() {
-                    let transition = (*t.state, *t.action, t.reward);
-                    self.learn(transition, Some(x), ctx)?;
+                    let (x0, u0, reward) = (*t.state, *t.action, t.reward);
+                    self.learn(x0, u0, reward, Some(x), ctx)?;
                 }
                 let u = if self.greedy {
                     self.table.greedy(x)

@@ -21,7 +21,7 @@
 //!   a plugin's module calls this code, and a panic cannot unwind back through the plugin.
 
 use super::error::RuntimeError;
-use super::plan::{LINKED, Plan, kind_bit};
+use super::plan::{ANY_TAG, LINKED, Plan, gate_key};
 use skyrs_api::{Context, Module, ModuleError, PortKind, PortType, Progress, RunInfo, Value};
 use std::cell::Cell;
 use std::collections::VecDeque;
@@ -425,11 +425,10 @@ impl Ctx<'_> {
     /// admits `value` (else the caller records the misuse: [`Ctx::refuse`]).
     #[inline]
     fn admit(&self, port: usize, kind: PortKind, value: &Value) -> Option<(usize, u32)> {
-        let want = kind_bit(kind) | u32::from(value.type_bit());
-        match self.gates.get(port) {
-            Some(&gate) if gate & want == want => Some((self.base + port, gate)),
-            _ => None,
-        }
+        let gate = *self.gates.get(port)?;
+        let key = gate as u16;
+        (key == gate_key(kind, value.tag()) || key == gate_key(kind, ANY_TAG))
+            .then_some((self.base + port, gate))
     }
 
     /// [`Ctx::refuse`] for a value sent with `op`, which is dropped. Out of line, so that the
@@ -444,9 +443,10 @@ impl Ctx<'_> {
     /// `None`); otherwise the misuse is recorded for method `op`.
     #[inline]
     fn port_id(&self, port: usize, kind: Option<PortKind>, op: &str) -> Option<usize> {
-        let want = kind.map_or(0, kind_bit);
         match self.gates.get(port) {
-            Some(&gate) if gate & want == want => Some(self.base + port),
+            Some(&gate) if kind.is_none_or(|k| (gate as u16) >> 8 == k as u16) => {
+                Some(self.base + port)
+            }
             _ => {
                 self.refuse(port, kind, None, op);
                 None

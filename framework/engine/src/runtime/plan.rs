@@ -41,22 +41,25 @@ pub struct Plan {
     pub start_order: Vec<usize>,
 }
 
-/// A port's gate: its kind's bit ([`kind_bit`]) and the [`skyrs_api::Value::type_bit`]s its
-/// type admits. A value `v` may go on a port of kind `k` when
-/// `gate & (kind_bit(k) | v.type_bit()) == kind_bit(k) | v.type_bit()`.
+/// A port's gate: the [`gate_key`] of its kind and type in the low 16 bits, and [`LINKED`].
 pub fn gate(kind: PortKind, ty: PortType) -> u32 {
-    kind_bit(kind) | u32::from(ty.admitted())
+    u32::from(gate_key(kind, ty.tag().unwrap_or(ANY_TAG)))
 }
+
+/// A kind and a value tag ([`skyrs_api::Value::tag`]) as one number: a value may go on a
+/// port of kind `kind` when the port's gate holds `gate_key(kind, value.tag())` (or, for a
+/// port of type `Any`, `gate_key(kind, ANY_TAG)`).
+#[inline]
+pub const fn gate_key(kind: PortKind, tag: u8) -> u16 {
+    (kind as u16) << 8 | tag as u16
+}
+
+/// The tag of a gate whose port takes any type.
+pub const ANY_TAG: u8 = 0xff;
 
 /// The bit of a [`gate`] that says the port has a connection (so that emitting on a signal
 /// nobody listens to is skipped without looking up its links).
 pub const LINKED: u32 = 1 << 31;
-
-/// A kind's bit in a [`gate`], above the type bits.
-#[inline]
-pub const fn kind_bit(kind: PortKind) -> u32 {
-    1 << (16 + kind as u32)
-}
 
 /// The far end of a link, with what delivering an event to it needs: the owning module, its
 /// local port, and the module's global ports `base..end`.
