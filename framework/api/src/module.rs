@@ -208,6 +208,16 @@ pub trait Module: Send {
         Vec::new()
     }
 
+    /// The connections fixed the module's open size `var` (a [`Dim::Open`](crate::Dim::Open)
+    /// its [`shapes`](Self::shapes) declared) to `n`. Called once per open size, after the size
+    /// check and before [`start`](Self::start) or any parameters are loaded, so the module
+    /// allocates what depends on the size here (an FA whose `features` were not given builds
+    /// its parameters). An error is a configuration the size does not fit (e.g. too many
+    /// parameters); `skyrs check` reports it at the key it names, or at the declaration.
+    fn sized(&mut self, _var: &str, _n: usize) -> Result<(), ConfigError> {
+        Ok(())
+    }
+
     /// Called once after the whole graph is built, in schedule order (providers of functions
     /// before their callers). May publish initial outputs and emit the first events.
     fn start(&mut self, _ctx: &mut dyn Context) -> Result<(), ModuleError> {

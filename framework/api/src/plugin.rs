@@ -282,6 +282,18 @@ impl Module for Guarded {
         })
     }
 
+    fn sized(&mut self, var: &str, n: usize) -> Result<(), ConfigError> {
+        // `run` speaks ModuleError; the module's own refusal passes through as it is, so that
+        // it can still name its config key, and only a panic becomes a message.
+        let mut fits = Ok(());
+        self.run("sized", |m| {
+            fits = m.sized(var, n);
+            Ok(())
+        })
+        .map_err(|panic| ConfigError::new(panic.message))?;
+        fits
+    }
+
     fn save_state(&self) -> Option<serde_json::Value> {
         let inner = self.inner.as_deref().filter(|_| !self.panicked)?;
         report_dropped(self.type_name, "save_state", guard(|| inner.save_state()))

@@ -6,7 +6,16 @@
 //! an FA handle). Along every connection, each dimension the sink names that the source also
 //! names must agree. A dimension is a number ([`Dim::Is`]), a variable of the module
 //! ([`Dim::Var`]: every port of the module naming the same variable must see the same number),
-//! or the number of links of one of the module's list ports ([`Dim::LinksOf`]).
+//! a size the module's configuration leaves to its connections ([`Dim::Open`]), or the number
+//! of links of one of the module's list ports ([`Dim::LinksOf`]).
+//!
+//! Variables are solved in both directions of a connection: a number known at either end binds
+//! a variable at the other, and bindings spread through a module's other ports naming the same
+//! variable, until nothing new is learnt. So an FA whose `features` are not given learns them
+//! from the basis that the learner connected to both reads. Once every connection agrees, the
+//! engine tells each module the value of each of its open sizes through
+//! [`Module::sized`](crate::Module::sized), before anything runs; an open size that no
+//! connection fixes is refused.
 
 use crate::declare::Ports;
 
@@ -17,6 +26,10 @@ pub enum Dim {
     Is(usize),
     /// Whatever the connections bring, the same at every port of the module naming it.
     Var(&'static str),
+    /// A variable the module cannot run without (a size its configuration did not give): the
+    /// connections must fix it, and the engine then passes its value to
+    /// [`Module::sized`](crate::Module::sized). Otherwise like [`Dim::Var`].
+    Open(&'static str),
     /// The number of links of port `index` of the same module.
     LinksOf(usize),
 }
@@ -46,6 +59,13 @@ impl PortShape {
     /// Dimension `name` is the module's variable `var`.
     pub fn var(mut self, name: &'static str, var: &'static str) -> Self {
         self.dims.push((name, Dim::Var(var)));
+        self
+    }
+
+    /// Dimension `name` is the module's open size `var`, to be fixed by the connections (see
+    /// [`Dim::Open`]).
+    pub fn open(mut self, name: &'static str, var: &'static str) -> Self {
+        self.dims.push((name, Dim::Open(var)));
         self
     }
 

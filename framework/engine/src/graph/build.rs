@@ -61,17 +61,7 @@ pub fn build_graph(
             seed,
             base_dir,
         };
-        let instance = (module_type.factory)(&args).map_err(|e| {
-            let span = e
-                .key
-                .as_deref()
-                .and_then(|k| decl.config.entries.iter().find(|en| en.key.text == k))
-                .map_or(decl.name_span, |en| en.value.span);
-            Diagnostic::at(span, format!("module `{}`: {e}", decl.name)).hint(format!(
-                "`skyrs modules {}` documents its config",
-                decl.ty.text
-            ))
-        })?;
+        let instance = (module_type.factory)(&args).map_err(|e| config_refused(decl, &e))?;
         let node = graph.graph.add_node(Node {
             name: decl.name.clone(),
             spec: module_type.spec.clone(),
@@ -100,8 +90,31 @@ pub fn build_graph(
     check_required(&graph)?;
     super::schedule::check_call_cycles(&graph)?;
     super::order::check_delivery_order(&graph)?;
-    super::shapes::check_shapes(&graph, &instances)?;
+    let open_sizes = super::shapes::check_shapes(&graph, &instances)?;
+    // Every instance is built and every size agreed on: the modules that left a size to their
+    // connections learn it now, before anything starts or loads parameters.
+    for ((instance, sizes), decl) in instances.iter_mut().zip(open_sizes).zip(&program.modules) {
+        for (var, n) in sizes {
+            instance
+                .sized(var, n)
+                .map_err(|e| config_refused(decl, &e))?;
+        }
+    }
     Ok((graph, instances))
+}
+
+/// A module's refusal of its configuration, at the value of the key it names (or at the
+/// declaration).
+fn config_refused(decl: &ModuleDecl, e: &skyrs_api::ConfigError) -> Diagnostic {
+    let span = e
+        .key
+        .as_deref()
+        .and_then(|k| decl.config.entries.iter().find(|en| en.key.text == k))
+        .map_or(decl.name_span, |en| en.value.span);
+    Diagnostic::at(span, format!("module `{}`: {e}", decl.name)).hint(format!(
+        "`skyrs modules {}` documents its config",
+        decl.ty.text
+    ))
 }
 
 /// The kinds and types of a connection's two ports agree.

@@ -575,6 +575,9 @@ impl Module for PluginModule {
     fn shapes(&self) -> Vec<skyrs_api::PortShape> {
         self.inner.shapes()
     }
+    fn sized(&mut self, var: &str, n: usize) -> Result<(), skyrs_api::ConfigError> {
+        self.inner.sized(var, n)
+    }
     fn save_state(&self) -> Option<serde_json::Value> {
         self.inner.save_state()
     }

@@ -3,8 +3,8 @@
 //! θ is laid out as (θ_1ᵀ, …, θ_|U|ᵀ).
 
 use crate::fa::{
-    ActionValue, Alternative, FaModule, FaPort, FaRef, Gradient, is_selectable, push_alternatives,
-    selection_probabilities,
+    ActionValue, Alternative, FaModule, FaPort, FaRef, Gradient, configured_features,
+    is_selectable, push_alternatives, selection_probabilities,
 };
 use skyrs_api::{Action, BuildArgs, ConfigError, Module, ModuleConfig, ModuleRng, ModuleSpec};
 use skyrs_modules_core::select::boltzmann;
@@ -177,7 +177,8 @@ impl ActionValue for LinearFa {
 /// LinearFA's configuration.
 #[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
 struct Cfg {
-    /// length of φ(x) (e.g. the NGnet's number of Gaussians)
+    /// length of φ(x) (e.g. the NGnet's number of Gaussians); 0: as many as the basis makes that the connected learner reads (the size check fixes it before the run, and refuses the agent if nothing does)
+    #[config(default = 0)]
     features: i64,
     /// number of discrete actions |U|
     actions: i64,
@@ -189,25 +190,27 @@ struct Cfg {
 pub fn spec() -> ModuleSpec {
     ModuleSpec::declare::<FaPort, Cfg>(
         "LinearFA",
-        "LFA over a discrete action set (paper III-A): Q(x,u) = θ_uᵀφ(x), θ = init (0). Greedy: argmax over the selectable actions (P(x) read as action indices); exploration: Boltzmann. Share it through `fa`.",
+        "LFA over a discrete action set (paper III-A): Q(x,u) = θ_uᵀφ(x), θ = init (0). Greedy: argmax over the selectable actions (P(x) read as action indices); exploration: Boltzmann. Share it through `fa`. Without `features` it takes the length of φ(x) from the basis its learner reads.",
     )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
     let cfg = Cfg::from_config(args.config)?;
-    if cfg.features < 1 {
-        return Err(ConfigError::at("features", "must be at least 1"));
-    }
+    let features = configured_features(cfg.features)?;
     if cfg.actions < 1 {
         return Err(ConfigError::at("actions", "must be at least 1"));
     }
-    skyrs_api::checked_size(
-        "features",
-        "the parameters (features × actions)",
-        &[cfg.features as u64, cfg.actions as u64],
-    )?;
-    let fa = LinearFa::new(cfg.features as usize, cfg.actions as usize, cfg.init);
-    Ok(Box::new(FaModule::new(FaRef::new(fa))))
+    let (actions, init) = (cfg.actions as usize, cfg.init);
+    let build = move |features: usize| {
+        skyrs_api::checked_size(
+            "features",
+            "the parameters (features × actions)",
+            &[features as u64, actions as u64],
+        )?;
+        Ok(FaRef::new(LinearFa::new(features, actions, init)))
+    };
+    let module = FaModule::with_features(features, Some(actions), Box::new(build))?;
+    Ok(Box::new(module))
 }
 
 #[cfg(test)]

@@ -17,7 +17,8 @@ pub mod structured;
 pub mod wire_fitting;
 
 use skyrs_api::{
-    Action, Context, ModuleError, ModuleRng, PortContext, PortShape, PortType, Ports, Value,
+    Action, ConfigError, Context, ModuleError, ModuleRng, PortContext, PortShape, PortType, Ports,
+    Value,
 };
 use std::ops::Range;
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -285,26 +286,100 @@ pub fn gradient_error(fa: &mut dyn ActionValue, x: &[f64], u: &Action, h: f64) -
     worst
 }
 
+/// An FA's `features` as configured: the number given, or `None` for 0 (the default), which
+/// leaves them to the connections.
+pub fn configured_features(features: i64) -> Result<Option<usize>, ConfigError> {
+    match features {
+        0 => Ok(None),
+        n if n < 0 => Err(ConfigError::at(
+            "features",
+            "must be at least 1 (or 0: as many as the connected basis makes)",
+        )),
+        n => Ok(Some(n as usize)),
+    }
+}
+
+/// Builds an FA for a number of features once it is known; refuses a size the rest of the
+/// configuration does not fit (too many parameters).
+pub type BuildForFeatures = Box<dyn FnMut(usize) -> Result<FaRef, ConfigError> + Send>;
+
+/// What an FA module has: its FA, or what it needs to build one once its features are known.
+enum FaSlot {
+    Ready(FaRef),
+    /// `features` were not given: the size check fixes them from the connections, and
+    /// [`Module::sized`](skyrs_api::Module::sized) builds the FA.
+    AwaitingFeatures {
+        /// |U| of a discrete action set, known from the config, so that the size check can
+        /// still compare it.
+        actions: Option<usize>,
+        build: BuildForFeatures,
+    },
+}
+
 /// The module of an FA that needs nothing but its parameters: `fa` returns the handle, and the
 /// learned parameters are saved and loaded as θ.
 pub struct FaModule {
-    handle: FaRef,
+    fa: FaSlot,
 }
 
 impl FaModule {
     pub fn new(handle: FaRef) -> Self {
-        Self { handle }
+        Self {
+            fa: FaSlot::Ready(handle),
+        }
+    }
+
+    /// The module of an FA of `features`, built now if they are given, else once the
+    /// connections fix them (`actions`: its discrete |U|, if it has one).
+    pub fn with_features(
+        features: Option<usize>,
+        actions: Option<usize>,
+        mut build: BuildForFeatures,
+    ) -> Result<Self, ConfigError> {
+        Ok(match features {
+            Some(n) => Self::new(build(n)?),
+            None => Self {
+                fa: FaSlot::AwaitingFeatures { actions, build },
+            },
+        })
+    }
+
+    fn handle(&self) -> Result<&FaRef, ModuleError> {
+        match &self.fa {
+            FaSlot::Ready(handle) => Ok(handle),
+            FaSlot::AwaitingFeatures { .. } => Err(ModuleError::new(
+                "the FA's number of features was never fixed (the size check should have refused the agent)",
+            )),
+        }
     }
 }
 
 impl skyrs_api::Module for FaModule {
     fn shapes(&self) -> Vec<PortShape> {
-        let fa = self.handle.lock();
-        let mut shape = PortShape::of(FaPort::Fa).is("features", fa.feature_len());
-        if let Some(n) = fa.discrete_actions() {
-            shape = shape.is("actions", n);
+        let shape = PortShape::of(FaPort::Fa);
+        let (shape, actions) = match &self.fa {
+            FaSlot::Ready(handle) => {
+                let fa = handle.lock();
+                (
+                    shape.is("features", fa.feature_len()),
+                    fa.discrete_actions(),
+                )
+            }
+            FaSlot::AwaitingFeatures { actions, .. } => {
+                (shape.open("features", "features"), *actions)
+            }
+        };
+        vec![match actions {
+            Some(n) => shape.is("actions", n),
+            None => shape,
+        }]
+    }
+
+    fn sized(&mut self, var: &str, n: usize) -> Result<(), ConfigError> {
+        if let ("features", FaSlot::AwaitingFeatures { build, .. }) = (var, &mut self.fa) {
+            self.fa = FaSlot::Ready(build(n)?);
         }
-        vec![shape]
+        Ok(())
     }
 
     fn call(
@@ -313,17 +388,19 @@ impl skyrs_api::Module for FaModule {
         _arg: &Value,
         _: &mut dyn Context,
     ) -> Result<Value, ModuleError> {
-        Ok(self.handle.to_value())
+        Ok(self.handle()?.to_value())
     }
 
     fn save_params(&self) -> Option<serde_json::Value> {
-        Some(serde_json::json!({ "theta": self.handle.lock().params() }))
+        let handle = self.handle().ok()?;
+        Some(serde_json::json!({ "theta": handle.lock().params() }))
     }
 
+    /// θ must have the size of the FA, which the size check fixed before any loading.
     fn load_params(&mut self, params: &serde_json::Value) -> Result<(), ModuleError> {
         let theta: Vec<f64> = serde_json::from_value(params["theta"].clone())
             .map_err(|e| ModuleError::new(format!("bad parameters: {e}")))?;
-        self.handle
+        self.handle()?
             .lock()
             .set_params(&theta)
             .map_err(ModuleError::new)

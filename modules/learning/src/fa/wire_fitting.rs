@@ -29,8 +29,8 @@
 
 use crate::fa::linear::dot;
 use crate::fa::{
-    ActionValue, Alternative, FaModule, FaPort, FaRef, Gradient, push_alternatives,
-    selection_probabilities,
+    ActionValue, Alternative, FaModule, FaPort, FaRef, Gradient, configured_features,
+    push_alternatives, selection_probabilities,
 };
 use skyrs_api::{Action, BuildArgs, ConfigError, Module, ModuleConfig, ModuleRng, ModuleSpec};
 use skyrs_modules_core::select::boltzmann;
@@ -439,7 +439,8 @@ enum UTrace {
 /// WireFitting's configuration.
 #[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
 struct Cfg {
-    /// length of φ(x)
+    /// length of φ(x); 0: as many as the basis makes that the connected learner reads (the size check fixes it before the run, and refuses the agent if nothing does)
+    #[config(default = 0)]
     features: i64,
     /// lower end of the action range per dimension
     min: Vec<f64>,
@@ -471,15 +472,13 @@ struct Cfg {
 pub fn spec() -> ModuleSpec {
     ModuleSpec::declare::<FaPort, Cfg>(
         "WireFitting",
-        "Wire-fitting over a continuous action space (paper eqs. 5, 6): q_i = θ_iᵀφ(x), u_i = U_i, θ = 0, U_i on a grid over [min, max] (`levels` per action dimension, 3×3 for 2-D). Greedy: the wire with the largest q_i; exploration: WF-Boltzmann. Actions carry the wire index and U_i in `params`.",
+        "Wire-fitting over a continuous action space (paper eqs. 5, 6): q_i = θ_iᵀφ(x), u_i = U_i, θ = 0, U_i on a grid over [min, max] (`levels` per action dimension, 3×3 for 2-D). Greedy: the wire with the largest q_i; exploration: WF-Boltzmann. Actions carry the wire index and U_i in `params`. Without `features` it takes the length of φ(x) from the basis its learner reads.",
     )
 }
 
 pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
     let cfg = Cfg::from_config(args.config)?;
-    if cfg.features < 1 {
-        return Err(ConfigError::at("features", "must be at least 1"));
-    }
+    let features = configured_features(cfg.features)?;
     if cfg.min.is_empty() || cfg.min.len() != cfg.max.len() {
         return Err(ConfigError::at(
             "max",
@@ -499,20 +498,8 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
     } else {
         cfg.levels.iter().map(|&l| l as usize).collect()
     };
-    let wires: Vec<u64> = levels.iter().map(|&l| l as u64).collect();
-    let mut params = wires.clone();
-    params.push(cfg.features as u64 + levels.len() as u64);
-    skyrs_api::checked_size(
-        "levels",
-        "the parameters (wires × (features + dimensions))",
-        &params,
-    )?;
     if cfg.c < 0.0 || cfg.c.is_nan() {
         return Err(ConfigError::at("c", "must be 0 or more"));
-    }
-    let mut fa = WireFitting::on_grid(cfg.features as usize, &levels, &cfg.min, &cfg.max, cfg.c);
-    if cfg.normalize {
-        fa = fa.normalized(&cfg.min, &cfg.max);
     }
     if !cfg.radius.is_empty() {
         if cfg.radius.len() != cfg.min.len() {
@@ -527,18 +514,35 @@ pub fn build(args: &BuildArgs) -> Result<Box<dyn Module>, ConfigError> {
         if cfg.radius.iter().any(|r| r.is_nan() || *r < 0.0) {
             return Err(ConfigError::at("radius", "radii must be 0 or more"));
         }
-        fa = fa.within_radius(&cfg.radius);
-    }
-    if cfg.constrain {
-        fa = fa.constrained(&cfg.min, &cfg.max);
     }
     if cfg.gradient_max < 0.0 || cfg.gradient_max.is_nan() {
         return Err(ConfigError::at("gradient_max", "must be 0 or more"));
     }
-    fa = fa
-        .with_gradient_max(cfg.gradient_max)
-        .with_accumulating_u_traces(cfg.u_trace == UTrace::Accumulating);
-    Ok(Box::new(FaModule::new(FaRef::new(fa))))
+    let build = move |features: usize| {
+        let mut params: Vec<u64> = levels.iter().map(|&l| l as u64).collect();
+        params.push(features as u64 + levels.len() as u64);
+        skyrs_api::checked_size(
+            "levels",
+            "the parameters (wires × (features + dimensions))",
+            &params,
+        )?;
+        let mut fa = WireFitting::on_grid(features, &levels, &cfg.min, &cfg.max, cfg.c);
+        if cfg.normalize {
+            fa = fa.normalized(&cfg.min, &cfg.max);
+        }
+        if !cfg.radius.is_empty() {
+            fa = fa.within_radius(&cfg.radius);
+        }
+        if cfg.constrain {
+            fa = fa.constrained(&cfg.min, &cfg.max);
+        }
+        fa = fa
+            .with_gradient_max(cfg.gradient_max)
+            .with_accumulating_u_traces(cfg.u_trace == UTrace::Accumulating);
+        Ok(FaRef::new(fa))
+    };
+    let module = FaModule::with_features(features, None, Box::new(build))?;
+    Ok(Box::new(module))
 }
 
 #[cfg(test)]
