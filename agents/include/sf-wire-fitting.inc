@@ -5,7 +5,6 @@
 // agents use 0.4 for a 3-point grid over [-1, 1] (docs/results.md, "Wires kept near the grid").
 module WireFitting q_sf
 q_sf.config = {
-  features = 405
   min = (-0.05, -0.05)
   max = (0.05, 0.05)
   levels = (3, 3)
