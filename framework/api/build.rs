@@ -1,6 +1,7 @@
 //! Records what a plugin and its host must agree on, so that `skyrs_api::plugin` can export it
 //! and the host can compare: the compiler that built this crate, and a fingerprint of this
-//! crate's source (the types that cross the plugin boundary are defined here).
+//! crate's source (the types that cross the plugin boundary are defined here) and manifest
+//! (which pins the version of serde_json, whose `Value` crosses it too).
 
 use std::path::Path;
 
@@ -21,6 +22,9 @@ fn main() {
         .filter(|p| p.extension().is_some_and(|e| e == "rs"))
         .collect();
     files.sort();
+    // The manifest too: it pins the versions of the crates whose types cross the boundary
+    // (serde_json's `Value`).
+    files.push("Cargo.toml".into());
     // FNV-1a over file names and contents: stable across machines and checkouts.
     let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
     for path in &files {
@@ -44,4 +48,5 @@ fn main() {
     );
     println!("cargo:rerun-if-changed={}", Path::new("src").display());
     println!("cargo:rerun-if-changed=build.rs");
+    println!("cargo:rerun-if-changed=Cargo.toml");
 }
