@@ -29,14 +29,14 @@ use std::io::{BufRead, IsTerminal, Write};
 
 use skyrs_api::{
     BuildArgs, ConfigError, Context, Module, ModuleConfig, ModuleError, ModuleSpec, PortContext,
-    PortType, Ports, Value, expect,
+    PortType, Ports, Value,
 };
 use skyrs_humanoid::primitives::{Action as Primitive, selectable};
 use skyrs_humanoid::{Observation, ScriptedGait, Support};
 
 use crate::gait::{GaitCfg, gait_action};
 use crate::live::{LiveView, Scene, refusal};
-use crate::{Robot, support_from_code, to_port_action};
+use crate::{Robot, stance_mode, to_port_action};
 
 #[derive(Ports)]
 enum Port {
@@ -331,8 +331,7 @@ impl Module for KeyboardGait {
     ) -> Result<(), ModuleError> {
         match Port::of(slot)? {
             Port::State => {
-                let x: &[f64] = expect(Port::State, value)?;
-                let mode = support_from_code(x[0]);
+                let mode = stance_mode(Port::State, value)?;
                 let allowed = selectable(mode);
                 if self.live.is_some() {
                     if let Some(o) = ctx.get(Port::Observation).and_then(|v| v.downcast_ref()) {
@@ -443,5 +442,15 @@ mod tests {
         );
         assert!(unknown.is_empty());
         assert_eq!(keys("x sf:1").1, vec!["x".to_string(), "sf:1".to_string()]);
+    }
+
+    #[test]
+    fn an_empty_state_is_an_error_not_a_panic() {
+        let mut gait = skyrs_api::testing::build_with_defaults(&spec(), build, "keys", &[]);
+        let mut ctx = skyrs_api::testing::TestContext::new();
+        let e = gait
+            .on_signal(Port::State.index(), &Value::Vector(vec![]), &mut ctx)
+            .unwrap_err();
+        assert!(e.message.contains("`state`"), "{}", e.message);
     }
 }
