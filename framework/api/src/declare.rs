@@ -206,17 +206,31 @@ pub trait Ports: Copy + Eq + std::fmt::Debug + 'static {
     }
 
     /// The error for a port the module declared but whose event or call it does not handle.
+    #[cold]
     fn unhandled(self) -> ModuleError {
-        ModuleError::new(format!(
-            "port `{}` is not handled by the module",
-            self.name()
-        ))
+        unhandled_port(self.name())
     }
 
     /// The error for a value of the wrong shape on this port.
+    #[cold]
     fn bad_value(self, value: &Value) -> ModuleError {
         ModuleError::bad_value(self.name(), value)
     }
+}
+
+// The errors are out of line: a handler's hot path then carries a call, not the formatting.
+#[cold]
+#[inline(never)]
+fn unhandled_port(name: &str) -> ModuleError {
+    ModuleError::new(format!("port `{name}` is not handled by the module"))
+}
+
+#[cold]
+#[inline(never)]
+fn unexpected_value(port: &str, expected: &str, value: &Value) -> ModuleError {
+    ModuleError::new(format!(
+        "port `{port}` expected {expected} but got {value:?}"
+    ))
 }
 
 #[cold]
@@ -380,14 +394,12 @@ impl<'a> FromValue<'a> for &'a Value {
 }
 
 /// Reads `value` (which arrived on `port`) as `T`, or an error naming the port.
+#[inline]
 pub fn expect<'a, T: FromValue<'a>, P: Ports>(port: P, value: &'a Value) -> Result<T, ModuleError> {
-    T::from_value(value).ok_or_else(|| {
-        ModuleError::new(format!(
-            "port `{}` expected {} but got {value:?}",
-            port.name(),
-            T::EXPECTED
-        ))
-    })
+    match T::from_value(value) {
+        Some(x) => Ok(x),
+        None => Err(unexpected_value(port.name(), T::EXPECTED, value)),
+    }
 }
 
 /// Port-typed access to a [`Context`]: the module names its own ports by their enum variant,

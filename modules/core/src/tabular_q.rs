@@ -243,12 +243,17 @@ impl TabularQ {
     fn state_index(&self, value: &Value) -> Result<usize, ModuleError> {
         match value.as_int() {
             Some(s) if s >= 0 && (s as usize) < self.table.states => Ok(s as usize),
-            _ => Err(ModuleError::new(format!(
-                "state {value:?} is outside 0..{} (config `states`)",
-                self.table.states
-            ))),
+            _ => Err(state_outside(value, self.table.states)),
         }
     }
+}
+
+#[cold]
+#[inline(never)]
+fn state_outside(value: &Value, states: usize) -> ModuleError {
+    ModuleError::new(format!(
+        "state {value:?} is outside 0..{states} (config `states`)"
+    ))
 }
 
 impl Module for TabularQ {

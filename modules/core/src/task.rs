@@ -254,6 +254,8 @@ impl<T: EpisodicTask> TaskModule<T> {
         }
     }
 
+    /// At an episode's ends only: out of line, off the per-action path.
+    #[inline(never)]
     fn publish_report(&self, ctx: &mut dyn Context) {
         publish_report(ctx, Stepped::from(TaskPort::Report), |report| {
             self.task.report(self.steps, report);

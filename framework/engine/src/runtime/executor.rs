@@ -408,6 +408,9 @@ fn forget_if_scalar(value: Value) {
     }
 }
 
+/// The gate of a port index past the module's ports: its kind byte (0xff) is no kind's.
+const NO_PORT: u32 = u32::MAX;
+
 /// The `Context` of the module currently running.
 struct Ctx<'a> {
     me: usize,
@@ -425,10 +428,11 @@ impl Ctx<'_> {
     /// admits `value` (else the caller records the misuse: [`Ctx::refuse`]).
     #[inline]
     fn admit(&self, port: usize, kind: PortKind, value: &Value) -> Option<(usize, u32)> {
-        let gate = *self.gates.get(port)?;
+        // A port past the module's own reads a gate no kind matches: one branch, not two.
+        let gate = *self.gates.get(port).unwrap_or(&NO_PORT);
         let key = gate as u16;
         (key == gate_key(kind, value.tag()) || key == gate_key(kind, ANY_TAG))
-            .then_some((self.base + port, gate))
+            .then(|| (self.base + port, gate))
     }
 
     /// [`Ctx::refuse`] for a value sent with `op`, which is dropped. Out of line, so that the
