@@ -2,5 +2,6 @@
 //! any FA module.
 
 pub mod fqi;
+mod fqi_checkpoint;
 pub mod hrl;
 pub mod qlambda;
