@@ -3,7 +3,10 @@
 # builds each commit's bench binary in a worktree of its own, then runs the two binaries in
 # alternation and prints, per commit, the medians of the graph and hand-written times per step
 # and of their ratio (each run measures its own ratio, so a slow moment of the machine
-# affects both of its numbers alike), and the first and third quartiles of the ratio.
+# affects both of its numbers alike), and the first and third quartiles of each. Also per run:
+# the overhead, the graph's time minus the hand-written loop's, which leaves out how fast the
+# algorithm code both share happens to run in each build (its time differs between builds of
+# the same source, with where its loops fall), and after/before of each median.
 #
 #   scripts/maze-dispatch-compare.sh BEFORE AFTER [RUNS]
 #
@@ -43,12 +46,22 @@ rows = {}
 for line in sys.stdin:
     side, g, h, r = line.split()
     rows.setdefault(side, []).append((float(g), float(h), float(r)))
+def summary(values, fmt):
+    q1, _, q3 = statistics.quantiles(values, n=4)
+    m = statistics.median(values)
+    return m, f"{m:{fmt}} ({q1:{fmt}}-{q3:{fmt}})"
+medians = {}
+print("medians over runs (quartiles); ns per step; overhead = graph - hand-written of one run")
 for side in ("before", "after"):
     v = rows[side]
-    q1, _, q3 = statistics.quantiles([x[2] for x in v], n=4)
-    print(f"{side:6}  runs {len(v)}  graph {statistics.median(x[0] for x in v):.1f} ns/step  "
-          f"hand {statistics.median(x[1] for x in v):.1f} ns/step  "
-          f"ratio {statistics.median(x[2] for x in v):.3f} (quartiles {q1:.3f}-{q3:.3f})")
+    cols = [summary([x[0] for x in v], ".1f"), summary([x[1] for x in v], ".1f"),
+            summary([x[0] - x[1] for x in v], ".1f"), summary([x[2] for x in v], ".3f")]
+    medians[side] = [c[0] for c in cols]
+    print(f"{side:6}  runs {len(v)}  graph {cols[0][1]}  hand {cols[1][1]}  "
+          f"overhead {cols[2][1]}  ratio {cols[3][1]}")
+b, a = medians["before"], medians["after"]
+print(f"after / before  graph {a[0] / b[0]:.3f}  hand {a[1] / b[1]:.3f}  overhead {a[2] / b[2]:.3f}  "
+      f"ratio {a[3] / b[3]:.3f}")
 '
 
 if command -v valgrind >/dev/null 2>&1; then

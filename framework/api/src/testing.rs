@@ -5,7 +5,7 @@
 use crate::config::{Config, ConfigValue};
 use crate::module::{BuildArgs, Context, Factory, Module, ModuleError, ModuleSpec, RunInfo};
 use crate::value::Value;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 /// Builds instance `name` with the configuration of `spec`'s defaults plus `given`, seed 1 and
 /// no script folder. Panics if the factory refuses it (a test's own mistake).
@@ -38,6 +38,9 @@ pub struct TestContext {
     /// Values served on list inputs (`many`), one per link: `input_at(port, link)` is the
     /// `link`-th, `connections(port)` their number. A port here is not looked up in `inputs`.
     pub list_inputs: HashMap<usize, Vec<Value>>,
+    /// Out ports some input reads: `connections` answers 1 for them (a module may skip
+    /// publishing on an out nobody reads).
+    pub read_outs: HashSet<usize>,
     pub info: RunInfo,
     pub stopped: bool,
     call: Option<CallHandler>,
@@ -60,6 +63,7 @@ impl TestContext {
             published: HashMap::new(),
             inputs: HashMap::new(),
             list_inputs: HashMap::new(),
+            read_outs: HashSet::new(),
             info: RunInfo::default(),
             stopped: false,
             call: None,
@@ -121,7 +125,10 @@ impl Context for TestContext {
             return n;
         }
         usize::from(
-            self.inputs.contains_key(&port) || self.call.is_some() || self.call_at.is_some(),
+            self.inputs.contains_key(&port)
+                || self.read_outs.contains(&port)
+                || self.call.is_some()
+                || self.call_at.is_some(),
         )
     }
     fn call(&mut self, input: usize, arg: &Value) -> Result<Value, ModuleError> {

@@ -5,7 +5,11 @@
 //!
 //!     cargo bench -p skyrs-modules-core --bench maze_dispatch
 //!
-//! Prints the median of several repeats of each, interleaved, and their ratio.
+//! Prints the median of several repeats of each, interleaved, their ratio, and the dispatch
+//! overhead: the median over repeats of the graph's time minus the hand-written loop's time in
+//! the same repeat. Both runs spend most of a step in the same algorithm code (the same
+//! functions of one binary), so the difference is what the graph adds; the ratio also moves
+//! with how fast that shared code happens to run in a given build (where its loops fall).
 
 use skyrs_api::{RunInfo, Schedule, derive_seed, rng_from_seed};
 use skyrs_framework::{LoadOptions, NoPlugins, load_agent};
@@ -164,6 +168,11 @@ fn main() {
     if !only.is_empty() {
         return;
     }
+    let overheads = graph_times
+        .iter()
+        .zip(&hand_times)
+        .map(|(g, h)| g - h)
+        .collect();
     let g = median(graph_times);
     let h = median(hand_times);
     println!(
@@ -179,6 +188,12 @@ fn main() {
         "  hand-written loop:            {:>9.3} ms  ({:.1} ns per step)",
         h * 1e3,
         h * 1e9 / hand_steps as f64
+    );
+    let overhead = median(overheads);
+    println!(
+        "  dispatch overhead (graph - hand-written, per repeat): {:.3} ms  ({:.1} ns per step)",
+        overhead * 1e3,
+        overhead * 1e9 / hand_steps as f64
     );
     println!("  ratio graph / hand-written:   {:>9.3}", g / h);
 }

@@ -212,6 +212,9 @@ pub struct TaskModule<T> {
     /// The last published P(x) restricted the choice: an unrestricted state must publish the
     /// empty list again (an unrestricted task publishes it once).
     restricted: bool,
+    /// Some input reads the `state` out (a learner usually takes the `state` signal instead):
+    /// publishing a state nobody can read is skipped, once per action.
+    state_read: bool,
 }
 
 /// The error for a value on the action slot that is not an action of the task's kind.
@@ -235,12 +238,15 @@ impl<T: EpisodicTask> TaskModule<T> {
             steps: 0,
             running: false,
             restricted: true,
+            state_read: true,
         }
     }
 
-    /// Publishes the state and P(x).
+    /// Publishes the state (if read) and P(x).
     fn publish_state(&mut self, ctx: &mut dyn Context) {
-        ctx.set(Stepped::from(TaskPort::State), self.task.state());
+        if self.state_read {
+            ctx.set(Stepped::from(TaskPort::State), self.task.state());
+        }
         match self.task.selectable() {
             Some(selectable) => {
                 ctx.set(Stepped::from(TaskPort::Selectable), selectable);
@@ -265,6 +271,7 @@ impl<T: EpisodicTask> TaskModule<T> {
 
 impl<T: EpisodicTask> Module for TaskModule<T> {
     fn start(&mut self, ctx: &mut dyn Context) -> Result<(), ModuleError> {
+        self.state_read = ctx.is_linked(Stepped::from(TaskPort::State));
         self.publish_state(ctx);
         self.publish_report(ctx);
         Ok(())
@@ -468,9 +475,27 @@ mod tests {
     }
 
     #[test]
+    fn a_state_nobody_reads_is_not_published() {
+        let mut m = TaskModule::new(NumberedLine(0), 10, 1);
+        let mut ctx = TestContext::new();
+        m.start(&mut ctx).unwrap();
+        m.on_signal(port(TaskPort::EpisodeStart), &Value::Int(0), &mut ctx)
+            .unwrap();
+        m.on_signal(SteppedTaskPort::Action.index(), &Value::Int(1), &mut ctx)
+            .unwrap();
+        // The signal still carries it; the out is left alone.
+        assert_eq!(
+            events(&mut ctx)[2],
+            (port(TaskPort::StateSignal), "1".into())
+        );
+        assert!(!ctx.published.contains_key(&port(TaskPort::State)));
+    }
+
+    #[test]
     fn a_numbered_task_runs_the_protocol_and_reports_at_the_ends() {
         let mut m = TaskModule::new(NumberedLine(0), 10, 1);
         let mut ctx = TestContext::new();
+        ctx.read_outs.insert(port(TaskPort::State));
         let action = SteppedTaskPort::Action.index();
         m.start(&mut ctx).unwrap();
         m.on_signal(port(TaskPort::EpisodeStart), &Value::Int(0), &mut ctx)
