@@ -315,6 +315,26 @@ const MISTAKES: [(&str, &str); 13] = [
         "call-with-real",
         "`call` with a `f64` argument on fn-in `feature_fn`, which takes `Vec<f64>`",
     ),
+    (
+        "emit-scalar-1000",
+        "`emit` on port 1000, but the module has 5 ports (0 to 4)",
+    ),
+    (
+        "emit-scalar-on-slot",
+        "`emit` on port 0 (`episode_start`), which is a slot; `emit` takes a signal",
+    ),
+    (
+        "publish-scalar-past-own-ports",
+        "`publish` on port 5, but the module has 5 ports (0 to 4)",
+    ),
+    (
+        "int-on-real-signal",
+        "`emit` of `i64` on signal `tick`, which carries `f64`",
+    ),
+    (
+        "real-on-vector-scalar",
+        "`publish` of `f64` on out `features`, which carries `Vec<f64>`",
+    ),
 ];
 
 #[test]

@@ -453,13 +453,31 @@ pub trait PortContext {
 }
 
 impl PortContext for dyn Context + '_ {
+    // A number goes in registers (`emit_scalar`); for a value of a known type the choice is
+    // made at compile time.
     #[inline]
     fn send<P: Ports>(&mut self, port: P, value: impl Into<Value>) {
-        self.emit(port.index(), value.into());
+        let value = value.into();
+        match value.as_scalar() {
+            Some(scalar) => {
+                // It owns nothing: no drop to call.
+                std::mem::forget(value);
+                self.emit_scalar(port.index(), scalar)
+            }
+            None => self.emit(port.index(), value),
+        }
     }
     #[inline]
     fn set<P: Ports>(&mut self, port: P, value: impl Into<Value>) {
-        self.publish(port.index(), value.into());
+        let value = value.into();
+        match value.as_scalar() {
+            Some(scalar) => {
+                // It owns nothing: no drop to call.
+                std::mem::forget(value);
+                self.publish_scalar(port.index(), scalar)
+            }
+            None => self.publish(port.index(), value),
+        }
     }
     #[inline]
     fn set_mut<P: Ports>(&mut self, port: P) -> &mut Value {

@@ -28,7 +28,7 @@ pub use registry::{RegisterError, Registry};
 pub use rng::{ModuleRng, RngState, derive_seed, rng_from_seed};
 pub use schedule::Schedule;
 pub use shape::{Dim, PortShape};
-pub use value::{Action, PortType, Record, Value};
+pub use value::{Action, PortType, Record, Scalar, Value};
 
 /// The version of this API. A plugin built against a different version is refused (see
 /// [`plugin`]); bump it whenever a type that crosses the plugin boundary changes.

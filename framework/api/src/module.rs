@@ -13,7 +13,7 @@
 
 use crate::config::{Config, ConfigError, ConfigKey};
 use crate::port::PortSpec;
-use crate::value::Value;
+use crate::value::{Scalar, Value};
 use std::fmt;
 use std::path::Path;
 
@@ -151,6 +151,16 @@ pub trait Context {
     fn emit(&mut self, signal: usize, value: Value);
     /// Sets the value of output port `out`.
     fn publish(&mut self, out: usize, value: Value);
+    /// [`emit`](Self::emit) of a value that owns nothing, passed in registers, which the
+    /// runtime writes straight into its queue. The same event as `emit(signal, value.into())`.
+    fn emit_scalar(&mut self, signal: usize, value: Scalar) {
+        self.emit(signal, value.into());
+    }
+    /// [`publish`](Self::publish) of a value that owns nothing, passed in registers. The same
+    /// as `publish(out, value.into())`.
+    fn publish_scalar(&mut self, out: usize, value: Scalar) {
+        self.publish(out, value.into());
+    }
     /// The stored value of output port `out`, for in-place updates without allocation.
     fn published_mut(&mut self, out: usize) -> &mut Value;
     /// The value published on the output connected to input `input` (`connection`-th, for inputs

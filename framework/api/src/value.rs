@@ -55,6 +55,43 @@ pub enum Value {
     Object(Arc<dyn Any + Send + Sync>),
 }
 
+/// A value that owns nothing: a unit, bool, integer or real, what most events carry. It is two
+/// words, passed in registers, so a module sending a number through
+/// [`Context::emit_scalar`](crate::Context::emit_scalar) hands it to the runtime without
+/// first writing a [`Value`] to memory for the runtime to read back.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Scalar {
+    Unit,
+    Bool(bool),
+    Int(i64),
+    Real(f64),
+}
+
+impl Scalar {
+    /// The [`Value::tag`] of the value it makes.
+    #[inline]
+    pub fn tag(self) -> u8 {
+        match self {
+            Scalar::Unit => 0,
+            Scalar::Bool(_) => 1,
+            Scalar::Int(_) => 2,
+            Scalar::Real(_) => 3,
+        }
+    }
+}
+
+impl From<Scalar> for Value {
+    #[inline]
+    fn from(scalar: Scalar) -> Self {
+        match scalar {
+            Scalar::Unit => Value::Unit,
+            Scalar::Bool(b) => Value::Bool(b),
+            Scalar::Int(i) => Value::Int(i),
+            Scalar::Real(x) => Value::Real(x),
+        }
+    }
+}
+
 impl Value {
     /// Whether the value owns nothing to free (unit, bool, int, real). The runtime skips the
     /// out-of-line drop for these on its per-event path.
@@ -64,6 +101,18 @@ impl Value {
             self,
             Value::Unit | Value::Bool(_) | Value::Int(_) | Value::Real(_)
         )
+    }
+
+    /// The value as a [`Scalar`], if it owns nothing.
+    #[inline]
+    pub fn as_scalar(&self) -> Option<Scalar> {
+        match *self {
+            Value::Unit => Some(Scalar::Unit),
+            Value::Bool(b) => Some(Scalar::Bool(b)),
+            Value::Int(i) => Some(Scalar::Int(i)),
+            Value::Real(x) => Some(Scalar::Real(x)),
+            _ => None,
+        }
     }
 
     /// Which variant the value is (its type's [`PortType::tag`]): one byte to load, so checking

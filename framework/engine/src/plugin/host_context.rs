@@ -1,7 +1,7 @@
 //! The host's `Context` as a plugin's module sees it: every call guarded on the host's side.
 
 use skyrs_api::plugin as abi;
-use skyrs_api::{Context, ModuleError, Progress, RunInfo, Value};
+use skyrs_api::{Context, ModuleError, Progress, RunInfo, Scalar, Value};
 use std::cell::RefCell;
 
 /// The host's `Context` as a plugin's module sees it.
@@ -55,6 +55,16 @@ impl Context for HostContext<'_> {
     fn publish(&mut self, out: usize, value: Value) {
         let Self { inner, panic, .. } = self;
         guarded(panic, "publish", move || inner.publish(out, value));
+    }
+
+    fn emit_scalar(&mut self, signal: usize, value: Scalar) {
+        let Self { inner, panic, .. } = self;
+        guarded(panic, "emit", move || inner.emit_scalar(signal, value));
+    }
+
+    fn publish_scalar(&mut self, out: usize, value: Scalar) {
+        let Self { inner, panic, .. } = self;
+        guarded(panic, "publish", move || inner.publish_scalar(out, value));
     }
 
     fn published_mut(&mut self, out: usize) -> &mut Value {

@@ -22,9 +22,11 @@
 
 use super::error::RuntimeError;
 use super::plan::{ANY_TAG, LINKED, Plan, gate_key};
-use skyrs_api::{Context, Module, ModuleError, PortKind, PortType, Progress, RunInfo, Value};
+use super::queue::EventQueue;
+use skyrs_api::{
+    Context, Module, ModuleError, PortKind, PortType, Progress, RunInfo, Scalar, Value,
+};
 use std::cell::Cell;
-use std::collections::VecDeque;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -42,7 +44,7 @@ pub enum Outcome {
 
 struct State {
     values: Vec<Value>,
-    queue: VecDeque<(u32, Value)>,
+    queue: EventQueue,
     /// A module called `stop_run`, made a re-entrant call or misused a port: the run ends when
     /// the running handler returns. One flag, so that a delivery checks one word. A `Cell`: a
     /// misuse is found through `&` too (`input_at`).
@@ -139,7 +141,7 @@ impl Runtime {
             modules: modules.into_iter().map(Some).collect(),
             state: State {
                 values: vec![Value::Unit; ports],
-                queue: VecDeque::with_capacity(64),
+                queue: EventQueue::with_capacity(64),
                 stop: Cell::new(false),
                 info,
                 delivered: 0,
@@ -276,7 +278,7 @@ impl Runtime {
             state,
             modules,
         };
-        while let Some((signal, value)) = ctx.state.queue.pop_front() {
+        while let Some((signal, value)) = ctx.state.queue.pop() {
             // Read once, so that the hook and the stop below agree.
             let interrupted = interrupt.load(Ordering::Relaxed);
             if signal == boundary_id
@@ -428,10 +430,16 @@ impl Ctx<'_> {
     /// admits `value` (else the caller records the misuse: [`Ctx::refuse`]).
     #[inline]
     fn admit(&self, port: usize, kind: PortKind, value: &Value) -> Option<(usize, u32)> {
+        self.admit_tag(port, kind, value.tag())
+    }
+
+    /// [`Ctx::admit`] for a value of tag `tag` ([`Value::tag`]).
+    #[inline]
+    fn admit_tag(&self, port: usize, kind: PortKind, tag: u8) -> Option<(usize, u32)> {
         // A port past the module's own reads a gate no kind matches: one branch, not two.
         let gate = *self.gates.get(port).unwrap_or(&NO_PORT);
         let key = gate as u16;
-        (key == gate_key(kind, value.tag()) || key == gate_key(kind, ANY_TAG))
+        (key == gate_key(kind, tag) || key == gate_key(kind, ANY_TAG))
             .then(|| (self.base + port, gate))
     }
 
@@ -545,7 +553,7 @@ impl Context for Ctx<'_> {
         };
         // An unconnected signal costs nothing.
         if gate & LINKED != 0 {
-            self.state.queue.push_back((id as u32, value));
+            self.state.queue.push(id as u32, value);
         } else {
             forget_if_scalar(value);
         }
@@ -561,6 +569,27 @@ impl Context for Ctx<'_> {
             std::mem::forget(std::mem::replace(place, value));
         } else {
             *place = value;
+        }
+    }
+
+    fn emit_scalar(&mut self, signal: usize, value: Scalar) {
+        let Some((id, gate)) = self.admit_tag(signal, PortKind::Signal, value.tag()) else {
+            return self.refuse_value(signal, PortKind::Signal, value.into(), "emit");
+        };
+        if gate & LINKED != 0 {
+            self.state.queue.push_scalar(id as u32, value);
+        }
+    }
+
+    fn publish_scalar(&mut self, out: usize, value: Scalar) {
+        let Some((id, _)) = self.admit_tag(out, PortKind::Out, value.tag()) else {
+            return self.refuse_value(out, PortKind::Out, value.into(), "publish");
+        };
+        let place = &mut self.state.values[id];
+        if place.is_scalar() {
+            std::mem::forget(std::mem::replace(place, value.into()));
+        } else {
+            *place = value.into();
         }
     }
 

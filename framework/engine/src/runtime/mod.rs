@@ -5,6 +5,7 @@ pub mod checkpointer;
 pub mod error;
 pub mod executor;
 pub mod plan;
+mod queue;
 
 pub use checkpoint::{
     CHECKPOINT_FILE, CHECKPOINT_INTERVAL, CHECKPOINT_JSON_FILE, Cadence, Checkpoint,
