@@ -1,5 +1,5 @@
 //! The body of the agent-script fuzzer, shared by `fuzz/fuzz_targets/agent.rs` (cargo-fuzz,
-//! nightly) and the mutation tests in `tests/reliability.rs` (stable): load a text as an agent
+//! nightly) and the mutation tests in `tests/reliability/fuzz.rs` (stable): load a text as an agent
 //! with every built-in module type and check that it neither panics nor fails without saying
 //! where.
 
