@@ -33,7 +33,7 @@
 //! signal and an out: a connection picks by the kind of its other end). The attribute is
 //! `#[port(KIND, TYPE [, required] [, many | max = N] [, name = "..."] [, after = INPUT.SLOT]...)]`
 //! with KIND one of `signal`, `slot`, `out`, `input`, `fn_out`, `fn_in`, and TYPE a
-//! [`PortType`] variant (`Vector`, `Object("...")`) or any expression of type `PortType`; a
+//! [`PortType`](crate::PortType) variant (`Vector`, `Object("...")`) or any expression of type `PortType`; a
 //! function port's type is `ARG -> RESULT`. `many` lets a sink take any number of links, read
 //! by index (a list port). `after = INPUT.SLOT` (slots only, any number of times) declares a
 //! delivery order ([`PortSpec::after`](crate::PortSpec::after)): every signal connected to this

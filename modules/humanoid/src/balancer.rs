@@ -1,4 +1,4 @@
-//! The embedded primitive balancing controller (the paper's [13], simplified).
+//! The embedded primitive balancing controller (the paper's \[13\], simplified).
 //!
 //! Given a [`BalanceReference`] — the support mode, a desired CoM offset from the centre of the
 //! support region, and (in single stance) a swing-foot position — it places the torso so that

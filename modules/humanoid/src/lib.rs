@@ -12,7 +12,7 @@
 //! | [`primitives`] | [`primitives::Primitives`]: chst / dwnft / sf as a state machine over the balancer's reference; P(x) of (12) |
 //! | [`task`] | [`task::WalkingTask`]: state (11), reward (13), falls, episode end |
 //! | [`gait`] | [`gait::ScriptedGait`]: the hand-designed MANUAL baseline policy |
-//! | [`env`] | [`env::HumanoidEnv`]: all of the above wired together |
+//! | [`env`](mod@env) | [`env::HumanoidEnv`]: all of the above wired together |
 //! | [`svg`] | headless pictures: CoM trajectory (Fig. 5), side-view snapshots (Fig. 6) |
 //!
 //! # Per-physics-step sequence

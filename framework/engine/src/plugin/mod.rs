@@ -18,7 +18,7 @@
 //! - Panics inside a plugin are caught in the plugin (see `skyrs_api::plugin`) and arrive as
 //!   errors; the runtime names the module and the port. Panics in host code that a plugin's
 //!   module reaches through its `Context` (a module it calls, the progress display) are caught
-//!   on the host's side ([`HostContext`]): unwinding into the plugin would abort the process.
+//!   on the host's side (`HostContext`): unwinding into the plugin would abort the process.
 //! - Loading the same file twice is a no-op; a module type name that is already registered
 //!   (built in, or by another plugin) is refused, as is a module type the registry refuses
 //!   (two ports of one name and kind), and the plugin registers nothing.

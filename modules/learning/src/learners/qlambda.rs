@@ -7,9 +7,9 @@
 //!
 //! All of V(x'), V(x), Q(x, u) and ∇θQ(x, u) are taken at θ before the update. Traces:
 //! - accumulating: Tr ⊕ ∇ = Tr + ∇, as printed in (1d);
-//! - replacing (the paper's choice, after Singh & Sutton [23]): for every component with
+//! - replacing (the paper's choice, after Singh & Sutton \[23\]): for every component with
 //!   ∇_i ≠ 0, (Tr ⊕ ∇)_i = sign(∇_i)·max(|Tr_i|, |∇_i|); other components keep Tr_i. With a table
-//!   (∇ an indicator) this is [23]'s "set the trace to 1"; with nonnegative features (NGnet, whose
+//!   (∇ an indicator) this is \[23\]'s "set the trace to 1"; with nonnegative features (NGnet, whose
 //!   φ sums to 1) it is max(Tr_i, φ_i), so a trace never exceeds the largest activation it had,
 //!   however often a state recurs — which is what makes replacing traces stable. Blocks the
 //!   FA marks as accumulating ([`Gradient::accumulating`], e.g. wire-fitting's U_i) are

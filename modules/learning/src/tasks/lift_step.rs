@@ -5,7 +5,7 @@
 //! travelled distance d. State x = (mode, f, d).
 //! - mode 0: P(x) = {0}; sub-space 0 = {0: lift (→ mode 1, f = 0), 1: wait}.
 //! - mode 1: P(x) = {1, 2}; sub-space 1 = {0: put down (d += f, f = 0, → mode 0)};
-//!   sub-space 2 = a continuous move Δ = params[0] clipped to [−max_move, max_move],
+//!   sub-space 2 = a continuous move Δ = `params[0]` clipped to [−max_move, max_move],
 //!   f ← clip(f + Δ, 0, 1).
 //!
 //! Every action costs `step_cost`; putting the foot down with d ≥ `goal_distance` adds

@@ -4,7 +4,7 @@
 //! x ∈ U[−0.6, −0.4), v = 0.
 //!
 //! The force F comes from an action: a discrete action `index` 0, 1, 2 means F = −1, 0, +1; an
-//! action with `params` means F = params[0] clipped to [−1, 1] (continuous force).
+//! action with `params` means F = `params[0]` clipped to [−1, 1] (continuous force).
 
 use rand::Rng;
 use skyrs_api::{Action, BuildArgs, ConfigError, Module, ModuleConfig, ModuleRng, ModuleSpec};
