@@ -262,7 +262,7 @@ fn a_panicking_plugin_module_fails_the_run_and_keeps_the_episodes_written_before
 
 /// Every way the `Misuse` fixture misuses its `Context`, and what the run error must say after
 /// `module `bad` failed in `episode_start`: `.
-const MISTAKES: [(&str, &str); 13] = [
+const MISTAKES: [(&str, &str); 18] = [
     (
         "emit-1000",
         "`emit` on port 1000, but the module has 5 ports (0 to 4)",

@@ -55,27 +55,84 @@ pub enum Value {
     Object(Arc<dyn Any + Send + Sync>),
 }
 
-/// A value that owns nothing: a unit, bool, integer or real, what most events carry. It is two
-/// words, passed in registers, so a module sending a number through
+/// A value that owns nothing: a unit, bool, integer or real, what most events carry. It is a
+/// tag and 64 bits, passed in two registers, so a module sending a number through
 /// [`Context::emit_scalar`](crate::Context::emit_scalar) hands it to the runtime without
-/// first writing a [`Value`] to memory for the runtime to read back.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Scalar {
-    Unit,
-    Bool(bool),
-    Int(i64),
-    Real(f64),
+/// first writing a [`Value`] to memory for the runtime to read back. Made with `From` (`1.5`,
+/// `3_i64`, `true`, `()`), turned back with [`Scalar::value`] or `Value::from`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Scalar {
+    tag: ScalarTag,
+    /// The payload: the bool as 0 or 1, the integer's or the real's bits.
+    bits: u64,
+}
+
+/// Which value a [`Scalar`] makes: its [`Value::tag`]. An enum, so that `Option<Scalar>` takes
+/// no more room than a `Scalar`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+enum ScalarTag {
+    Unit = 0,
+    Bool = 1,
+    Int = 2,
+    Real = 3,
 }
 
 impl Scalar {
     /// The [`Value::tag`] of the value it makes.
     #[inline]
     pub fn tag(self) -> u8 {
-        match self {
-            Scalar::Unit => 0,
-            Scalar::Bool(_) => 1,
-            Scalar::Int(_) => 2,
-            Scalar::Real(_) => 3,
+        self.tag as u8
+    }
+
+    /// The value.
+    #[inline]
+    pub fn value(self) -> Value {
+        match self.tag {
+            ScalarTag::Unit => Value::Unit,
+            ScalarTag::Bool => Value::Bool(self.bits != 0),
+            ScalarTag::Int => Value::Int(self.bits as i64),
+            ScalarTag::Real => Value::Real(f64::from_bits(self.bits)),
+        }
+    }
+}
+
+impl From<f64> for Scalar {
+    #[inline]
+    fn from(x: f64) -> Self {
+        Self {
+            tag: ScalarTag::Real,
+            bits: x.to_bits(),
+        }
+    }
+}
+
+impl From<i64> for Scalar {
+    #[inline]
+    fn from(i: i64) -> Self {
+        Self {
+            tag: ScalarTag::Int,
+            bits: i as u64,
+        }
+    }
+}
+
+impl From<bool> for Scalar {
+    #[inline]
+    fn from(b: bool) -> Self {
+        Self {
+            tag: ScalarTag::Bool,
+            bits: u64::from(b),
+        }
+    }
+}
+
+impl From<()> for Scalar {
+    #[inline]
+    fn from((): ()) -> Self {
+        Self {
+            tag: ScalarTag::Unit,
+            bits: 0,
         }
     }
 }
@@ -83,12 +140,7 @@ impl Scalar {
 impl From<Scalar> for Value {
     #[inline]
     fn from(scalar: Scalar) -> Self {
-        match scalar {
-            Scalar::Unit => Value::Unit,
-            Scalar::Bool(b) => Value::Bool(b),
-            Scalar::Int(i) => Value::Int(i),
-            Scalar::Real(x) => Value::Real(x),
-        }
+        scalar.value()
     }
 }
 
@@ -107,10 +159,10 @@ impl Value {
     #[inline]
     pub fn as_scalar(&self) -> Option<Scalar> {
         match *self {
-            Value::Unit => Some(Scalar::Unit),
-            Value::Bool(b) => Some(Scalar::Bool(b)),
-            Value::Int(i) => Some(Scalar::Int(i)),
-            Value::Real(x) => Some(Scalar::Real(x)),
+            Value::Unit => Some(().into()),
+            Value::Bool(b) => Some(b.into()),
+            Value::Int(i) => Some(i.into()),
+            Value::Real(x) => Some(x.into()),
             _ => None,
         }
     }

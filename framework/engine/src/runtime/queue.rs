@@ -4,18 +4,21 @@
 //! reading back in wide loads what was just written in narrow stores (the signal id, the tag
 //! byte, the payload); a processor cannot forward such stores to the load, which then waits
 //! for them to reach the cache. Most events carry a number and are delivered a few dozen
-//! instructions after they were queued, so the queue writes a [`Scalar`] field by field into
-//! its slot, and the slot is read back the same way.
+//! instructions after they were queued, so a slot keeps a [`Scalar`] in fields of its own,
+//! written from registers and read back the same way; other values go in the slot's `value`.
 
 use skyrs_api::{Scalar, Value};
 
-/// One queued event: the signal's global port id and its payload.
+/// One queued event: the signal's global port id and its payload, a number in `scalar` or
+/// (when `scalar` is `None`) any value in `value`.
 struct Event {
     signal: u32,
+    scalar: Option<Scalar>,
     value: Value,
 }
 
-/// A FIFO of events. Free slots hold `Value::Unit`, so writing one needs no drop.
+/// A FIFO of events. A slot's `value` is `Value::Unit` unless it holds a queued non-number, so
+/// writing one needs no drop.
 pub(super) struct EventQueue {
     slots: Vec<Event>,
     /// The slot of the oldest event.
@@ -42,6 +45,7 @@ impl EventQueue {
     pub(super) fn push(&mut self, signal: u32, value: Value) {
         let slot = self.next_free();
         slot.signal = signal;
+        slot.scalar = None;
         // A free slot holds a unit: nothing to drop.
         std::mem::forget(std::mem::replace(&mut slot.value, value));
     }
@@ -51,7 +55,7 @@ impl EventQueue {
     pub(super) fn push_scalar(&mut self, signal: u32, value: Scalar) {
         let slot = self.next_free();
         slot.signal = signal;
-        std::mem::forget(std::mem::replace(&mut slot.value, value.into()));
+        slot.scalar = Some(value);
     }
 
     /// The oldest event, taken out of the queue.
@@ -64,9 +68,8 @@ impl EventQueue {
         let slot = &mut self.slots[self.head & mask];
         self.head = (self.head + 1) & mask;
         self.len -= 1;
-        let value = match slot.value.as_scalar() {
-            // Read back as written; the slot keeps a value that owns nothing.
-            Some(scalar) => Value::from(scalar),
+        let value = match slot.scalar {
+            Some(scalar) => scalar.value(),
             None => std::mem::take(&mut slot.value),
         };
         Some((slot.signal, value))
@@ -100,7 +103,10 @@ impl EventQueue {
             let (signal, value) = self.pop().expect("len events are queued");
             debug_assert!(i < len);
             slot.signal = signal;
-            slot.value = value;
+            match value.as_scalar() {
+                Some(scalar) => slot.scalar = Some(scalar),
+                None => slot.value = value,
+            }
         }
         self.slots = slots;
         self.head = 0;
@@ -112,6 +118,7 @@ fn empty_slots(n: usize) -> Vec<Event> {
     (0..n)
         .map(|_| Event {
             signal: 0,
+            scalar: None,
             value: Value::Unit,
         })
         .collect()
@@ -130,12 +137,12 @@ mod tests {
     #[test]
     fn first_in_first_out_across_growth_and_wrap_around() {
         let mut q = EventQueue::with_capacity(2);
-        q.push_scalar(1, Scalar::Real(0.5));
+        q.push_scalar(1, Scalar::from(0.5));
         q.push(2, Value::Vector(vec![1.0, 2.0]));
         assert_eq!(q.pop().map(|(s, _)| s), Some(1));
         // Wraps around the end of the ring, then grows with the head in the middle.
-        q.push_scalar(3, Scalar::Int(7));
-        q.push_scalar(4, Scalar::Bool(true));
+        q.push_scalar(3, Scalar::from(7_i64));
+        q.push_scalar(4, Scalar::from(true));
         q.push(5, Value::Text("x".into()));
         assert!(!q.is_empty());
         assert_eq!(
@@ -155,10 +162,10 @@ mod tests {
     fn clear_drops_what_is_queued_and_the_queue_is_usable_after() {
         let mut q = EventQueue::with_capacity(4);
         q.push(1, Value::Vector(vec![1.0]));
-        q.push_scalar(2, Scalar::Unit);
+        q.push_scalar(2, Scalar::from(()));
         q.clear();
         assert!(q.is_empty());
-        q.push_scalar(3, Scalar::Real(-1.0));
+        q.push_scalar(3, Scalar::from(-1.0));
         assert_eq!(popped(&mut q), vec![(3, "-1".to_string())]);
     }
 }
