@@ -451,6 +451,13 @@ impl Ctx<'_> {
         self.refuse(port, Some(kind), Some(&value), op);
     }
 
+    /// [`Ctx::refuse_value`] for a number: the value is made only here, off the hot path.
+    #[cold]
+    #[inline(never)]
+    fn refuse_scalar(&self, port: usize, kind: PortKind, value: Scalar, op: &str) {
+        self.refuse(port, Some(kind), Some(&value.value()), op);
+    }
+
     /// The global id of this module's port `port` if it is of kind `kind` (any kind for
     /// `None`); otherwise the misuse is recorded for method `op`.
     #[inline]
@@ -574,7 +581,7 @@ impl Context for Ctx<'_> {
 
     fn emit_scalar(&mut self, signal: usize, value: Scalar) {
         let Some((id, gate)) = self.admit_tag(signal, PortKind::Signal, value.tag()) else {
-            return self.refuse_value(signal, PortKind::Signal, value.into(), "emit");
+            return self.refuse_scalar(signal, PortKind::Signal, value, "emit");
         };
         if gate & LINKED != 0 {
             self.state.queue.push_scalar(id as u32, value);
@@ -583,7 +590,7 @@ impl Context for Ctx<'_> {
 
     fn publish_scalar(&mut self, out: usize, value: Scalar) {
         let Some((id, _)) = self.admit_tag(out, PortKind::Out, value.tag()) else {
-            return self.refuse_value(out, PortKind::Out, value.into(), "publish");
+            return self.refuse_scalar(out, PortKind::Out, value, "publish");
         };
         let place = &mut self.state.values[id];
         if place.is_scalar() {

@@ -43,19 +43,21 @@ impl EventQueue {
     /// Queues `value` on `signal`.
     #[inline]
     pub(super) fn push(&mut self, signal: u32, value: Value) {
-        let slot = self.next_free();
+        let slot = self.free_slot();
         slot.signal = signal;
         slot.scalar = None;
         // A free slot holds a unit: nothing to drop.
         std::mem::forget(std::mem::replace(&mut slot.value, value));
+        self.queued();
     }
 
     /// Queues the number `value` on `signal`, written straight into its slot.
     #[inline]
     pub(super) fn push_scalar(&mut self, signal: u32, value: Scalar) {
-        let slot = self.next_free();
+        let slot = self.free_slot();
         slot.signal = signal;
         slot.scalar = Some(value);
+        self.queued();
     }
 
     /// The oldest event, taken out of the queue.
@@ -81,16 +83,21 @@ impl EventQueue {
         self.head = 0;
     }
 
-    /// The slot the next event goes into (growing the ring when it is full); counts it.
+    /// The slot the next event goes into. There always is one: the ring grows when a push
+    /// fills it, so that a push writes before any call (nothing it holds must outlive one).
     #[inline]
-    fn next_free(&mut self) -> &mut Event {
+    fn free_slot(&mut self) -> &mut Event {
+        let mask = self.slots.len() - 1;
+        &mut self.slots[(self.head + self.len) & mask]
+    }
+
+    /// Counts the event just written into [`free_slot`](Self::free_slot).
+    #[inline]
+    fn queued(&mut self) {
+        self.len += 1;
         if self.len == self.slots.len() {
             self.grow();
         }
-        let mask = self.slots.len() - 1;
-        let index = (self.head + self.len) & mask;
-        self.len += 1;
-        &mut self.slots[index]
     }
 
     /// Doubles the ring, keeping the events in order from slot 0.
