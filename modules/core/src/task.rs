@@ -186,6 +186,7 @@ pub enum SteppedTaskPort {
 
 /// The emissions after an action, in the protocol's order: the reward, the next state unless
 /// the episode ended terminally, then the end if it ended (`ended`: `Some(terminal)`).
+#[inline]
 pub fn after_action<P: Ports + From<TaskPort>>(
     ctx: &mut dyn Context,
     reward: f64,
@@ -302,17 +303,19 @@ impl<T: EpisodicTask> Module for TaskModule<T> {
                 let step = self.task.step(action).map_err(ModuleError::new)?;
                 self.steps += 1;
                 self.publish_state(ctx);
-                ctx.send(Stepped::from(TaskPort::Reward), step.reward);
-                // Ended: terminal (no next state), or cut off (the state, then the end).
-                if !step.terminal {
-                    ctx.send(Stepped::from(TaskPort::StateSignal), self.task.state());
-                    if self.steps < self.max_steps {
-                        return Ok(());
-                    }
+                let ended = if step.terminal {
+                    Some(true)
+                } else if self.steps >= self.max_steps {
+                    Some(false)
+                } else {
+                    None
+                };
+                if ended.is_some() {
+                    self.running = false;
+                    // Published now, read when the events are delivered (after this handler).
+                    self.publish_report(ctx);
                 }
-                self.running = false;
-                self.publish_report(ctx);
-                ctx.send(Stepped::from(TaskPort::EndOfEpisode), step.terminal);
+                after_action::<Stepped>(ctx, step.reward, self.task.state(), ended);
             }
             other => return Err(other.unhandled()),
         }
