@@ -260,6 +260,15 @@ pub struct HrlModule {
     episode: u64,
 }
 
+/// Publishes the higher layer's e' `td` of an update, or fails the run if it diverged.
+fn checked_td(td: f64, ctx: &mut dyn Context) -> Result<(), ModuleError> {
+    if !td.is_finite() {
+        return Err(ModuleError::diverged(format!("the TD error became {td}")));
+    }
+    ctx.set(Port::TdError, td);
+    Ok(())
+}
+
 impl Module for HrlModule {
     /// One feature vector for every layer; the higher module has one action per lower module.
     fn shapes(&self) -> Vec<PortShape> {
@@ -318,11 +327,11 @@ impl Module for HrlModule {
                     self.episode = episode_of::<Port>(ctx);
                     hrl.layers.clear_traces();
                 }
-                // Its e' is not published or checked for divergence (QLambda does both): a
-                // diverged θ is caught at the next update from a state.
+                // As after an update from a state: e' checked for divergence, then published.
                 EpisodeEvent::Terminal(t) => {
                     if !greedy {
-                        hrl.layers.learn(&t, None, self.cfg.alpha.at(n_eps));
+                        let td = hrl.layers.learn(&t, None, self.cfg.alpha.at(n_eps));
+                        checked_td(td, ctx)?;
                     }
                 }
                 EpisodeEvent::Rewarded(_) | EpisodeEvent::Ended => {}
@@ -337,10 +346,7 @@ impl Module for HrlModule {
                 check_len(&self.obs.x, hrl.layers.higher.lock().feature_len())?;
                 let alpha = (!greedy).then(|| self.cfg.alpha.at(n_eps));
                 if let Some(td) = hrl.learn_into((&self.obs.x, self.obs.sel()), alpha) {
-                    if !td.is_finite() {
-                        return Err(ModuleError::diverged(format!("the TD error became {td}")));
-                    }
-                    ctx.set(Port::TdError, td);
+                    checked_td(td, ctx)?;
                 }
                 let a = hrl
                     .act(&self.obs, self.cfg.tau.at(n_eps), greedy, &mut self.rng)
@@ -502,5 +508,7 @@ mod tests {
             let expect = if i == chosen { 0.3 } else { 0.0 };
             assert_eq!(lower.lock().params(), vec![expect], "lower {i}");
         }
+        // The terminal update's e' = 1 + 0 − Q = 1 is published (the first state had none).
+        assert_eq!(ctx.published[&Port::TdError.index()].as_real(), Some(1.0));
     }
 }
