@@ -82,10 +82,11 @@ pub fn describe(spec: &ModuleSpec) -> String {
     if !spec.config.is_empty() {
         out.push_str("  config:\n");
         for k in &spec.config {
-            let default = k
-                .default
-                .as_ref()
-                .map_or("(required)".to_string(), |d| format!("= {d}"));
+            let default = match &k.default {
+                Some(d) => format!("= {d}"),
+                None if k.optional => "(optional)".to_string(),
+                None => "(required)".to_string(),
+            };
             let _ = writeln!(
                 out,
                 "    {:<18} {:<16} {}\n{:>24}{}",

@@ -158,8 +158,11 @@ impl fmt::Display for ConfigType {
 pub struct ConfigKey {
     pub name: &'static str,
     pub ty: ConfigType,
-    /// `None`: the key must be given.
+    /// `None`: the key must be given, unless it is `optional`.
     pub default: Option<ConfigValue>,
+    /// Without a default, the key may still be left out: the module then decides (its config
+    /// field is an `Option`, read as `None`).
+    pub optional: bool,
     pub doc: &'static str,
 }
 
@@ -174,6 +177,7 @@ impl ConfigKey {
             name,
             ty,
             default: Some(default),
+            optional: false,
             doc,
         }
     }
@@ -182,7 +186,15 @@ impl ConfigKey {
             name,
             ty,
             default: None,
+            optional: false,
             doc,
+        }
+    }
+    /// A key that may be left out, without a default.
+    pub fn optional(name: &'static str, ty: ConfigType, doc: &'static str) -> Self {
+        Self {
+            optional: true,
+            ..Self::required(name, ty, doc)
         }
     }
     pub fn real(name: &'static str, default: f64, doc: &'static str) -> Self {
@@ -301,18 +313,22 @@ impl Config {
     }
 
     /// Builds a configuration from a spec's defaults plus `given` (for tests and benches that
-    /// construct modules without a script). Panics on a key without default that is not given.
+    /// construct modules without a script); an optional key not given is left out. Panics on a
+    /// required key without default that is not given.
     pub fn with_defaults(keys: &[ConfigKey], given: &[(&str, ConfigValue)]) -> Self {
         let entries = keys
             .iter()
-            .map(|k| {
+            .filter_map(|k| {
                 let v = given
                     .iter()
                     .find(|(n, _)| *n == k.name)
                     .map(|(_, v)| v.clone())
-                    .or_else(|| k.default.clone())
-                    .unwrap_or_else(|| panic!("config key `{}` has no default", k.name));
-                (k.name.to_string(), v)
+                    .or_else(|| k.default.clone());
+                if v.is_none() && k.optional {
+                    return None;
+                }
+                let v = v.unwrap_or_else(|| panic!("config key `{}` has no default", k.name));
+                Some((k.name.to_string(), v))
             })
             .collect();
         Self { entries }

@@ -688,6 +688,8 @@ mod tests {
         /// read from a string
         #[config(ty = Str, default = "replacing")]
         kind: String,
+        /// may be left out
+        limit: Option<i64>,
     }
 
     /// Types come from the fields, so a key cannot be declared one type and read as another:
@@ -706,9 +708,15 @@ mod tests {
                 ("list", ConfigType::RealList),
                 ("size", ConfigType::Int),
                 ("kind", ConfigType::Str),
+                ("limit", ConfigType::Int),
             ]
         );
         assert!(keys[5].default.is_none(), "no default: required");
+        assert!(!keys[5].optional);
+        assert!(
+            keys[7].default.is_none() && keys[7].optional,
+            "an Option: optional"
+        );
         assert_eq!(keys[1].default, Some(ConfigValue::Int(3)));
         assert_eq!(keys[0].doc, "a real");
         let config = Config::with_defaults(&keys, &[("size", ConfigValue::Int(7))]);
@@ -716,5 +724,12 @@ mod tests {
         assert_eq!((c.rate, c.count, c.on, c.size), (0.5, 3, true, 7));
         assert_eq!((c.name.as_str(), c.kind.as_str()), ("x", "replacing"));
         assert_eq!(c.list, vec![1.0, 2.0]);
+        assert_eq!(c.limit, None);
+        let given = [
+            ("size", ConfigValue::Int(7)),
+            ("limit", ConfigValue::Int(2)),
+        ];
+        let c = Cfg::from_config(&Config::with_defaults(&keys, &given)).unwrap();
+        assert_eq!(c.limit, Some(2));
     }
 }

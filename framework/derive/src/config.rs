@@ -101,6 +101,15 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
         let doc = doc_string(&field.attrs).ok_or_else(|| {
             syn::Error::new(ident.span(), "document the config key with a /// comment")
         })?;
+        // An `Option<T>` field is a key of T's type that may be left out (read as `None`).
+        let optional = option_inner(field_ty);
+        if optional.is_some() && attr.default.is_some() {
+            return Err(syn::Error::new(
+                ident.span(),
+                "an `Option` field has no default: left out, it reads as `None`",
+            ));
+        }
+        let field_ty = optional.unwrap_or(field_ty);
         let (ty, default) = match &attr.ty {
             // A type the field's Rust type does not tell (an enum read from a string, a block):
             // the default is written as a config value.
@@ -131,10 +140,12 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
             Some(d) => quote!(::core::option::Option::Some(#d)),
             None => quote!(::core::option::Option::None),
         };
+        let optional = optional.is_some();
         keys.push(Key::One(quote!(::skyrs_api::ConfigKey {
             name: #name,
             ty: #ty,
             default: #default,
+            optional: #optional,
             doc: #doc,
         })));
     }
@@ -164,4 +175,22 @@ pub fn expand(input: &DeriveInput) -> syn::Result<TokenStream> {
             }
         }
     })
+}
+
+/// `T` of a field of type `Option<T>` (written `Option<T>`, as the derive sees the tokens).
+fn option_inner(ty: &syn::Type) -> Option<&syn::Type> {
+    let syn::Type::Path(path) = ty else {
+        return None;
+    };
+    let last = path.path.segments.last()?;
+    if last.ident != "Option" {
+        return None;
+    }
+    match &last.arguments {
+        syn::PathArguments::AngleBracketed(args) if args.args.len() == 1 => match &args.args[0] {
+            syn::GenericArgument::Type(inner) => Some(inner),
+            _ => None,
+        },
+        _ => None,
+    }
 }

@@ -185,3 +185,14 @@ fn loaded_parameters_are_checked_against_the_bound_size() {
     let right = serde_json::json!({ "theta": vec![0.5; 49 * 3] });
     q.load_params(&right).unwrap();
 }
+
+#[test]
+fn features_are_left_out_not_given_as_zero() {
+    let e = refusal(&agent(
+        "module LinearFA q\nq.config = { features = 0  actions = 3 }\nconnect q.fa, learner.fa\n",
+    ));
+    assert!(
+        e.contains("must be at least 1 (or left out: as many as the connected basis makes)"),
+        "{e}"
+    );
+}

@@ -198,6 +198,8 @@ fn check_config(decl: &ModuleDecl, spec: &ModuleSpec) -> Result<Config, Diagnost
             (Some(e), Some(default)) => merged_with_default(&e.value.to_config(), default),
             (Some(e), None) => e.value.to_config(),
             (None, Some(default)) => default.clone(),
+            // Left out: the module reads it as `None`.
+            (None, None) if key.optional => continue,
             (None, None) => {
                 return Err(Diagnostic::at(
                     decl.name_span,

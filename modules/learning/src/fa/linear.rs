@@ -177,9 +177,8 @@ impl ActionValue for LinearFa {
 /// LinearFA's configuration.
 #[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
 struct Cfg {
-    /// length of φ(x) (e.g. the NGnet's number of Gaussians); 0: as many as the basis makes that the connected learner reads (the size check fixes it before the run, and refuses the agent if nothing does)
-    #[config(default = 0)]
-    features: i64,
+    /// length of φ(x) (e.g. the NGnet's number of Gaussians); left out: as many as the basis makes that the connected learner reads (the size check fixes it before the run, and refuses the agent if nothing does)
+    features: Option<i64>,
     /// number of discrete actions |U|
     actions: i64,
     /// initial value of every θ entry

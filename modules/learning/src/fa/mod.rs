@@ -286,16 +286,16 @@ pub fn gradient_error(fa: &mut dyn ActionValue, x: &[f64], u: &Action, h: f64) -
     worst
 }
 
-/// An FA's `features` as configured: the number given, or `None` for 0 (the default), which
-/// leaves them to the connections.
-pub fn configured_features(features: i64) -> Result<Option<usize>, ConfigError> {
+/// An FA's `features` as configured: the number given, or `None` when left out, which leaves
+/// them to the connections.
+pub fn configured_features(features: Option<i64>) -> Result<Option<usize>, ConfigError> {
     match features {
-        0 => Ok(None),
-        n if n < 0 => Err(ConfigError::at(
+        None => Ok(None),
+        Some(n) if n < 1 => Err(ConfigError::at(
             "features",
-            "must be at least 1 (or 0: as many as the connected basis makes)",
+            "must be at least 1 (or left out: as many as the connected basis makes)",
         )),
-        n => Ok(Some(n as usize)),
+        Some(n) => Ok(Some(n as usize)),
     }
 }
 

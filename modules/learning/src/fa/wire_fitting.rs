@@ -439,9 +439,8 @@ enum UTrace {
 /// WireFitting's configuration.
 #[derive(skyrs_api::ModuleConfig, serde::Deserialize)]
 struct Cfg {
-    /// length of φ(x); 0: as many as the basis makes that the connected learner reads (the size check fixes it before the run, and refuses the agent if nothing does)
-    #[config(default = 0)]
-    features: i64,
+    /// length of φ(x); left out: as many as the basis makes that the connected learner reads (the size check fixes it before the run, and refuses the agent if nothing does)
+    features: Option<i64>,
     /// lower end of the action range per dimension
     min: Vec<f64>,
     /// upper end of the action range per dimension
