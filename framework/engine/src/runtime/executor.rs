@@ -410,6 +410,17 @@ fn forget_if_scalar(value: Value) {
     }
 }
 
+/// Writes `value` over a published value, without the drop glue an assignment would call when
+/// the old value owns nothing.
+#[inline]
+fn store(place: &mut Value, value: Value) {
+    if place.is_scalar() {
+        std::mem::forget(std::mem::replace(place, value));
+    } else {
+        *place = value;
+    }
+}
+
 /// The gate of a port index past the module's ports: its kind byte (0xff) is no kind's.
 const NO_PORT: u32 = u32::MAX;
 
@@ -570,13 +581,7 @@ impl Context for Ctx<'_> {
         let Some((id, _)) = self.admit(out, PortKind::Out, &value) else {
             return self.refuse_value(out, PortKind::Out, value, "publish");
         };
-        let place = &mut self.state.values[id];
-        if place.is_scalar() {
-            // Nothing to drop: skip the drop glue an assignment would call.
-            std::mem::forget(std::mem::replace(place, value));
-        } else {
-            *place = value;
-        }
+        store(&mut self.state.values[id], value);
     }
 
     fn emit_scalar(&mut self, signal: usize, value: Scalar) {
@@ -592,12 +597,7 @@ impl Context for Ctx<'_> {
         let Some((id, _)) = self.admit_tag(out, PortKind::Out, value.tag()) else {
             return self.refuse_scalar(out, PortKind::Out, value, "publish");
         };
-        let place = &mut self.state.values[id];
-        if place.is_scalar() {
-            std::mem::forget(std::mem::replace(place, value.into()));
-        } else {
-            *place = value.into();
-        }
+        store(&mut self.state.values[id], value.value());
     }
 
     fn published_mut(&mut self, out: usize) -> &mut Value {

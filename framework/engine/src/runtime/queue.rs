@@ -100,24 +100,14 @@ impl EventQueue {
         }
     }
 
-    /// Doubles the ring, keeping the events in order from slot 0.
+    /// Doubles the ring, which is full, keeping the events in order from slot 0.
     #[cold]
     #[inline(never)]
     fn grow(&mut self) {
-        let mut slots = empty_slots(self.slots.len() * 2);
-        let len = self.len;
-        for (i, slot) in slots.iter_mut().take(len).enumerate() {
-            let (signal, value) = self.pop().expect("len events are queued");
-            debug_assert!(i < len);
-            slot.signal = signal;
-            match value.as_scalar() {
-                Some(scalar) => slot.scalar = Some(scalar),
-                None => slot.value = value,
-            }
-        }
-        self.slots = slots;
+        let n = self.slots.len();
+        self.slots.rotate_left(self.head);
+        self.slots.extend(empty_slots(n));
         self.head = 0;
-        self.len = len;
     }
 }
 
